@@ -1,0 +1,73 @@
+"""Plain records that cross the controller/plant boundary.
+
+The plant (``bench.plant``) produces a :class:`Measurement` every control step
+and consumes :class:`Commands`; the upper-level controllers read the first and
+the lower-level distributor (``controllers.distributor``) writes the second.
+Arrays of four are per corner in ``bench.trace.CORNERS`` order (fl, fr, rl, rr).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the plant's readouts tell a controller at one control step (SI units).
+
+    Attributes
+    ----------
+    t : float
+        Time, s.
+    vx, vy : float
+        Longitudinal / lateral velocity of the sprung-mass CG in the vehicle (yaw) frame, m/s.
+    yaw_rate : float
+        r, rad/s (positive to the left, z up).
+    roll, roll_rate : float
+        phi rad and phi_dot rad/s of the sprung mass (positive: right side down,
+        i.e. the body leans right in a left turn; ISO 8855 x forward, y left, z up).
+    ay : float
+        Lateral acceleration of the CG in the yaw frame, m/s^2.
+    steer : float
+        Front road-wheel angle delta_f, rad.
+    wheel_speed : numpy.ndarray
+        (4,) wheel spin rates, rad/s.
+    slip_ratio : numpy.ndarray
+        (4,) longitudinal slip ratios, 1 (negative when braking).
+    normal_load : numpy.ndarray
+        (4,) tyre normal loads, N.
+    """
+
+    t: float
+    vx: float
+    vy: float
+    yaw_rate: float
+    roll: float
+    roll_rate: float
+    ay: float
+    steer: float
+    wheel_speed: np.ndarray
+    slip_ratio: np.ndarray
+    normal_load: np.ndarray
+
+
+@dataclass(frozen=True)
+class Commands:
+    """Actuator demands for one control step.
+
+    Attributes
+    ----------
+    brake_pressure : numpy.ndarray
+        (4,) brake pressure demands, Pa, never negative.
+    suspension_force : numpy.ndarray
+        (4,) active-suspension force demands, N (positive pushes body up / wheel down).
+    """
+
+    brake_pressure: np.ndarray
+    suspension_force: np.ndarray
+
+    @staticmethod
+    def zero() -> Commands:
+        return Commands(np.zeros(4), np.zeros(4))
