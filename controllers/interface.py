@@ -63,10 +63,17 @@ class Commands:
         (4,) brake pressure demands, Pa, never negative.
     suspension_force : numpy.ndarray
         (4,) active-suspension force demands, N (positive pushes body up / wheel down).
+    yaw_moment, roll_moment : float
+        The upper-level demands M_yaw, M_roll (N m) these came from, for the trace.
+    yaw_rate_ref : float
+        Reference yaw rate r_d of the controller, rad/s (NaN without a controller).
     """
 
     brake_pressure: np.ndarray
     suspension_force: np.ndarray
+    yaw_moment: float = 0.0
+    roll_moment: float = 0.0
+    yaw_rate_ref: float = float("nan")
 
     @staticmethod
     def zero() -> Commands:

@@ -1,0 +1,100 @@
+"""What one run is (RunConfig) and what came of it (RunResult): plain records
+that the CLI, the sweeps, the regression and the report pass around."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+
+class ConfigError(ValueError):
+    """A user-supplied setting is out of range or malformed (a usage error, exit 2)."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Settings of one closed-loop run. Defaults are the paper's (SPEC §5).
+
+    Attributes
+    ----------
+    scenario : str
+        Manoeuvre name in ``scenarios.REGISTRY``.
+    controller : str
+        Controller name in ``controllers.runtime.REGISTRY``.
+    speed_kmh : float
+        Entry speed, km/h.
+    cg_height_m : float or None
+        Sprung-mass CG height above the road, m (None: the model's calibrated default).
+    mu : float
+        Road friction coefficient, 1.
+    amplitude_deg : float or None
+        Handwheel amplitude, deg (None: the scenario's default; for the fishhook
+        221 deg); ``"auto"`` on the CLI resolves to 6.5 x the SIS result first.
+    direction : str
+        ``"left"`` or ``"right"``: sense of the first steer.
+    params : str
+        Vehicle parameter set name (``models/params/vehicle``).
+    weights : str
+        Design-weight set name (``models/params/weights``).
+    control_hz : float
+        Control rate, Hz; must divide the physics rate.
+    duration_s : float or None
+        Run length, s (None: the scenario's own).
+    payload_kg : float
+        Extra mass at the CG, kg.
+    """
+
+    scenario: str = "fishhook"
+    controller: str = "none"
+    speed_kmh: float = 80.0
+    cg_height_m: float | None = None
+    mu: float = 1.1
+    amplitude_deg: float | None = None
+    direction: str = "left"
+    params: str = "paper"
+    weights: str = "paper"
+    control_hz: float = 100.0
+    duration_s: float | None = None
+    payload_kg: float = 0.0
+
+    def __post_init__(self) -> None:
+        def finite(name: str, lo: float, hi: float, optional: bool = False) -> None:
+            v = getattr(self, name)
+            if v is None and optional:
+                return
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"{name} must be a finite number, got {v!r}")
+            if not lo <= v <= hi:
+                raise ConfigError(f"{name} = {v} is out of range [{lo}, {hi}]")
+
+        finite("speed_kmh", 1.0, 250.0)
+        finite("cg_height_m", 0.3, 1.5, optional=True)
+        finite("mu", 0.05, 2.0)
+        finite("amplitude_deg", 0.0, 1080.0, optional=True)
+        finite("control_hz", 1.0, 10000.0)
+        finite("duration_s", 0.01, 600.0, optional=True)
+        finite("payload_kg", 0.0, 2000.0)
+        if self.direction not in ("left", "right"):
+            raise ConfigError(f"direction must be 'left' or 'right', got {self.direction!r}")
+
+    def replace(self, **changes: object) -> RunConfig:
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Outcome of one run: the config, the metrics (``bench.metrics``), where the log went."""
+
+    config: RunConfig
+    metrics: dict = field(default_factory=dict)
+    log: str | None = None
+    wall_time_s: float = float("nan")
+    error: str | None = None
+
+    @property
+    def rolled_over(self) -> bool:
+        return bool(self.metrics.get("rolled_over", False))
