@@ -1,0 +1,238 @@
+"""Run-time controllers: the upper level the loop calls at control rate.
+
+Each controller maps a :class:`controllers.interface.Measurement` to the
+upper-level demands ``(M_yaw, M_roll, r_d)`` (N m, N m, rad/s). The
+state-feedback law is the paper's (Yim & Park 2011, Eq. 13): ``u = -K x`` with
+
+    x = [vy, r, phi_dot, phi, r_d]
+
+``vy, r, phi_dot, phi`` read from the plant, ``r_d`` from the reference model
+(Eq. 6-7, SPEC §1) ``tau r_d' = -r_d + K_r(vx) delta_f`` run inside the
+controller at control rate with the *current* ``vx`` (the gain ``K_r`` of
+Eq. 6 changes as the vehicle slows; the state-feedback gain ``K`` does not:
+it is the design at the weights' design speed, 80 km/h, as in the paper).
+
+Discretisation of the reference model: exact for an input
+``v(t) = K_r(vx(t)) delta_f(t)`` that is linear between control instants
+(first-order hold; the fishhook's steer ramps are exactly that), so with
+``a = exp(-h / tau)`` and ``c1 = 1 - tau (1 - a) / h``::
+
+    r_d[k] = a r_d[k-1] + (1 - a - c1) v[k-1] + c1 v[k]
+
+It starts at its steady state ``r_d[0] = v[0]``.
+
+Controllers by name in :data:`REGISTRY` (:func:`make` builds one):
+
+- ``none``: no control, zero moments, ``r_d`` NaN;
+- ``h2``: nominal H2 (LMI, Eq. 13);
+- ``proposed``: SCSW-H2 from the LMI (Eq. 32), the paper's controller;
+- ``scsw-exact``: the structured SCSW optimum (true cost minimised over K).
+
+Gains come from :func:`controllers.design.design` and its on-disk cache.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "REGISTRY",
+    "ControllerError",
+    "ControllerInfo",
+    "NoControl",
+    "ReferenceYaw",
+    "StateFeedback",
+    "make",
+    "names",
+]
+
+
+class ControllerError(ValueError):
+    """Unknown controller name or bad controller setting (a usage error)."""
+
+
+class ReferenceYaw:
+    """Reference yaw-rate model of Eq. 7, discretised exactly (first-order hold).
+
+    Parameters
+    ----------
+    vehicle : models.params.VehicleParams
+        Gives ``tau`` and the ``K_r`` of Eq. 6.
+    control_dt : float
+        Step h, s.
+    """
+
+    def __init__(self, vehicle, control_dt: float) -> None:
+        from models.linear import reference_yaw_gain
+
+        if not (math.isfinite(control_dt) and control_dt > 0):
+            raise ControllerError(f"control_dt must be positive, got {control_dt}")
+        self.vehicle = vehicle
+        self.control_dt = float(control_dt)
+        self.tau = float(vehicle.tau)
+        self._gain = reference_yaw_gain
+        h, tau = self.control_dt, self.tau
+        if tau > 0:
+            a = math.exp(-h / tau)
+            c1 = 1.0 - tau * (1.0 - a) / h
+        else:  # no lag: r_d follows K_r delta_f
+            a, c1 = 0.0, 1.0
+        self._a, self._c0, self._c1 = a, 1.0 - a - c1, c1
+        self.reset()
+
+    def reset(self) -> None:
+        self.value = math.nan
+        self._v_prev = math.nan
+
+    def gain(self, vx: float) -> float:
+        """K_r (1/s) at speed vx (m/s); 0 at standstill."""
+        if vx <= 0.1:
+            return 0.0
+        return float(self._gain(self.vehicle, vx))
+
+    def step(self, vx: float, steer: float) -> float:
+        """Advance to this control instant with speed vx (m/s) and road-wheel angle steer (rad); r_d rad/s."""
+        v = self.gain(vx) * steer
+        if math.isnan(self._v_prev):
+            r = v
+        else:
+            r = self._a * self.value + self._c0 * self._v_prev + self._c1 * v
+        self.value, self._v_prev = r, v
+        return r
+
+
+class NoControl:
+    """The uncontrolled vehicle: zero moments, no reference (``r_d`` NaN)."""
+
+    name = "none"
+    K = None
+    design = None
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, meas) -> tuple[float, float, float]:
+        return 0.0, 0.0, math.nan
+
+
+class StateFeedback:
+    """Full-state feedback ``u = -K x``, ``x = [vy, r, phi_dot, phi, r_d]`` (Eq. 13).
+
+    Parameters
+    ----------
+    K : array_like
+        (2, 5) gain, rows M_yaw, M_roll, columns as ``x``, SI units.
+    vehicle : models.params.VehicleParams
+        For the reference model.
+    control_dt : float
+        Control step, s.
+    name : str
+        Registry name, for the trace and the log.
+    design : object, optional
+        The :class:`controllers.design.Design` the gain came from (kept for the log).
+    """
+
+    def __init__(self, K, vehicle, control_dt: float, *, name: str = "state-feedback", design=None):
+        K = np.asarray(K, float)
+        if K.shape != (2, 5) or not np.all(np.isfinite(K)):
+            raise ControllerError(
+                f"controller '{name}': K must be a finite 2x5 array, got shape {K.shape}"
+            )
+        self.K = K
+        self.name = name
+        self.design = design
+        self.reference = ReferenceYaw(vehicle, control_dt)
+        # plain floats: a call is a handful of multiply-adds, no numpy in the hot path
+        self._k = tuple(tuple(float(v) for v in row) for row in K)
+
+    def reset(self) -> None:
+        self.reference.reset()
+
+    def __call__(self, meas) -> tuple[float, float, float]:
+        """``(M_yaw N m, M_roll N m, r_d rad/s)`` for this measurement."""
+        rd = self.reference.step(meas.vx, meas.steer)
+        x0, x1, x2, x3 = meas.vy, meas.yaw_rate, meas.roll_rate, meas.roll
+        (a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4) = self._k
+        m_yaw = -(a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3 + a4 * rd)
+        m_roll = -(b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3 + b4 * rd)
+        return m_yaw, m_roll, rd
+
+
+@dataclass(frozen=True)
+class ControllerInfo:
+    """A registry entry: what the controller is, and how to build it."""
+
+    name: str
+    description: str
+    factory: Callable[..., object]
+
+
+def _designed(design_name: str, label: str):
+    def factory(vehicle, weights, control_dt: float, *, speed_kmh=None, use_cache: bool = True):
+        from controllers.design import design
+
+        d = design(design_name, vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
+        return StateFeedback(d.K, vehicle, control_dt, name=label, design=d)
+
+    return factory
+
+
+def _none(vehicle, weights, control_dt: float, **_: object) -> NoControl:
+    return NoControl()
+
+
+REGISTRY: dict[str, ControllerInfo] = {
+    info.name: info
+    for info in (
+        ControllerInfo("none", "no control (zero yaw and roll moments)", _none),
+        ControllerInfo("h2", "nominal H2 state feedback, LMI (Eq. 13)", _designed("h2", "h2")),
+        ControllerInfo(
+            "proposed",
+            "SCSW-H2 state feedback, block-diagonal LMI (Eq. 32): the paper's controller",
+            _designed("proposed", "proposed"),
+        ),
+        ControllerInfo(
+            "scsw-exact",
+            "SCSW-H2 structured optimum (true cost minimised over K, from the LMI gain)",
+            _designed("scsw-exact", "scsw-exact"),
+        ),
+    )
+}
+"""Controller name -> :class:`ControllerInfo`."""
+
+
+def names() -> list[str]:
+    """The controller names, registry order."""
+    return list(REGISTRY)
+
+
+def make(name: str, vehicle, weights, control_dt: float, **options: object):
+    """Build the run-time controller ``name`` (see :data:`REGISTRY`).
+
+    Parameters
+    ----------
+    name : str
+        Controller name.
+    vehicle, weights
+        :class:`models.params.VehicleParams`, :class:`models.params.DesignWeights`.
+    control_dt : float
+        Control step, s.
+    **options
+        ``speed_kmh`` (design speed; None: the weights'), ``use_cache``.
+
+    Returns
+    -------
+    NoControl or StateFeedback
+        Callable ``ctrl(meas) -> (M_yaw, M_roll, r_d)`` with ``reset()``.
+    """
+    try:
+        info = REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ControllerError(
+            f"unknown controller {name!r} (choose from: {', '.join(REGISTRY)})"
+        ) from None
+    return info.factory(vehicle, weights, control_dt, **options)

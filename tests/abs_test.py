@@ -1,0 +1,112 @@
+"""Tests of controllers.abs on a quarter-car with a lagged brake (pure, no plant).
+
+The plant-level ABS test (straight-line braking of the MuJoCo SUV) is in
+tests/closed_loop_test.py.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.abs import ABS, APPLY, DUMP, HOLD, AbsError, AbsSettings
+from models.params import load_vehicle
+
+VEH = load_vehicle("paper")
+
+
+def quarter_car(use_abs: bool, mu=1.1, v0=80 / 3.6, pressure=15e6, control_dt=0.01):
+    """Straight-line stop of a quarter of the vehicle, 1 ms Euler steps.
+
+    Tyre: a Pacejka-style longitudinal curve F = mu Fz sin(1.65 atan(10 b)) (brake slip b;
+    peak at b = 0.14, 0.65 of the peak when locked), wheel inertia 1.2 kg m^2, brake lag
+    VEH.brake_tau, K_B and r_t of the paper set. Returns stopping distance m, times s, slips.
+    """
+    dt, m, iw, r, kb = 1e-3, VEH.m / 4, 1.2, VEH.wheel_radius, VEH.brake_gain
+    fz = m * 9.81
+    a = math.exp(-dt / VEH.brake_tau)
+    v, w, x, p, cmd = v0, v0 / r, 0.0, 0.0, 0.0
+    abs_ = ABS(control_dt, VEH.brake_tau, n=1)
+    every = round(control_dt / dt)
+    ts, slips = [], []
+    k = 0
+    while v > 0.05:
+        b = 1.0 - w * r / v
+        if k % every == 0:
+            cmd = abs_(np.array([pressure]), np.array([-b]), v)[0] if use_abs else pressure
+            ts.append(k * dt)
+            slips.append(b)
+        p = cmd + (p - cmd) * a
+        fx = mu * fz * math.sin(1.65 * math.atan(10 * b))
+        w = max(w + (fx * r - kb * p) / iw * dt, 0.0)
+        v -= fx / m * dt
+        x += v * dt
+        k += 1
+    return x, np.array(ts), np.array(slips)
+
+
+def test_abs_keeps_slip_in_band_and_stops_shorter():
+    x_locked, _, s_locked = quarter_car(False)
+    x_abs, t, s_abs = quarter_car(True)
+    assert s_locked.max() == pytest.approx(1.0)  # without ABS the wheel locks
+    st = AbsSettings()
+    # after the first cycle (0.3 s) and above v_min the slip stays in a band around
+    # [slip_low, slip_high]: median inside it, 95 % of samples below 1.25 slip_high
+    v_ok = t < t[-1] - 0.3  # the last ~0.3 s are below v_min, where the ABS lets go
+    b = s_abs[(t > 0.3) & v_ok]
+    assert st.slip_low * 0.5 < np.median(b) < st.slip_high
+    assert np.percentile(b, 95) < 1.25 * st.slip_high
+    assert s_abs[v_ok].max() < 0.5  # never locked while active
+    # stopping distance: the ABS wheel uses near-peak friction, the locked one 0.65 of it
+    assert x_abs < 0.85 * x_locked
+
+
+def test_phases_follow_thresholds():
+    abs_ = ABS(0.01, 0.06, n=3)
+    cmd = abs_(np.array([5e6, 5e6, 5e6]), np.array([-0.02, -0.15, -0.3]), 20.0)
+    np.testing.assert_array_equal(abs_.phase, [APPLY, HOLD, DUMP])
+    assert cmd[0] == 5e6 and cmd[2] == 0.0
+    np.testing.assert_allclose(cmd[1], 0.0)  # hold at the pressure the wheel has: none yet
+    # hysteresis: a dumping wheel keeps dumping above slip_release, holds below it
+    abs_(np.full(3, 5e6), np.array([-0.02, -0.15, -0.15]), 20.0)
+    assert abs_.phase[2] == DUMP
+    abs_(np.full(3, 5e6), np.array([-0.02, -0.15, -0.10]), 20.0)
+    assert abs_.phase[2] == HOLD
+
+
+def test_reapply_is_rate_limited_and_never_above_demand():
+    st = AbsSettings()
+    abs_ = ABS(0.01, 0.06, st, n=1)
+    abs_(np.array([8e6]), np.array([-0.3]), 20.0)  # dump
+    prev = 0.0
+    for _ in range(50):
+        c = abs_(np.array([8e6]), np.array([-0.01]), 20.0)[0]
+        p = abs_.pressure_estimate[0]
+        assert c <= 8e6
+        assert c - p <= st.apply_rate * 0.06 + 1e-6
+        prev = c
+    assert prev == pytest.approx(8e6)  # it gets back to the demand
+
+
+def test_passthrough_when_off():
+    abs_ = ABS(0.01, 0.06, n=2)
+    # below v_min, or no demand: the demand goes through, never negative
+    np.testing.assert_array_equal(abs_(np.array([3e6, 0.0]), np.array([-1.0, -1.0]), 1.0), [3e6, 0])
+    np.testing.assert_array_equal(abs_(np.array([0.0, -1.0]), np.array([-1.0, -1.0]), 20.0), [0, 0])
+
+
+def test_pressure_estimate_is_the_exact_lag():
+    abs_ = ABS(0.01, 0.06, n=1)
+    abs_(np.array([4e6]), np.array([0.0]), 20.0)
+    abs_(np.array([4e6]), np.array([0.0]), 20.0)
+    # after one step of a 4 MPa command through a 60 ms lag: 4e6 (1 - exp(-0.01/0.06))
+    np.testing.assert_allclose(abs_.pressure_estimate[0], 4e6 * (1 - math.exp(-1 / 6)))
+
+
+def test_bad_settings():
+    with pytest.raises(AbsError, match="slip_low <= slip_release <= slip_high"):
+        AbsSettings(slip_low=0.3, slip_high=0.2)
+    with pytest.raises(AbsError, match="apply_rate"):
+        AbsSettings(apply_rate=float("nan"))
+    with pytest.raises(AbsError, match="control_dt"):
+        ABS(0.0, 0.06)
