@@ -1,0 +1,168 @@
+"""Checkpoint of sweep runs: every finished run on disk as it arrives, keyed by a config hash.
+
+A sweep directory holds
+
+- ``runs.jsonl``: one JSON object per finished run (appended and flushed at
+  once, so a killed sweep loses at most the line being written): its key, every
+  RunConfig setting, the metrics, the error (or null), wall time and log path;
+- ``runs.csv``: the same records flattened to one row per run (rewritten
+  atomically after each arrival, for spreadsheets and pandas);
+- ``sweep.json``: what the sweep asked and what it found (written by
+  :mod:`bench.sweep`).
+
+Starting a sweep again on the same directory reloads ``runs.jsonl`` and does
+not redo any run whose key is already there (failed runs too, unless asked to
+retry them).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+from bench.config import ConfigError, RunConfig, RunResult
+
+RUNS_JSONL = "runs.jsonl"
+RUNS_CSV = "runs.csv"
+
+
+def config_key(config: RunConfig) -> str:
+    """Stable hash of every setting of a run (16 hex digits of SHA-256 over sorted JSON)."""
+    blob = json.dumps(config.as_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def plain(value: object) -> object:
+    """``value`` as strict JSON data: numpy scalars/arrays unwrapped, non-finite floats -> None."""
+    if hasattr(value, "tolist") and callable(value.tolist):  # numpy scalar or array
+        value = value.tolist()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    if value is None or isinstance(value, bool | int | str):
+        return value
+    return str(value)
+
+
+def result_record(result: RunResult) -> dict:
+    """One run as a JSON-able dict (the line format of ``runs.jsonl``)."""
+    return {
+        "key": config_key(result.config),
+        "config": plain(result.config.as_dict()),
+        "metrics": plain(dict(result.metrics)),
+        "error": result.error,
+        "wall_time_s": plain(float(result.wall_time_s)),
+        "log": result.log,
+        "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+
+
+def result_from_record(rec: dict) -> RunResult:
+    """Inverse of :func:`result_record` (raises KeyError/TypeError/ConfigError if malformed)."""
+    names = {f.name for f in dataclasses.fields(RunConfig)}
+    cfg = rec["config"]
+    if set(cfg) != names:
+        raise TypeError("config fields differ from this RunConfig")
+    wall = rec.get("wall_time_s")
+    return RunResult(
+        config=RunConfig(**cfg),
+        metrics=dict(rec.get("metrics") or {}),
+        log=rec.get("log"),
+        wall_time_s=float("nan") if wall is None else float(wall),
+        error=rec.get("error"),
+    )
+
+
+class ResultStore:
+    """Finished runs by config key, mirrored to a sweep directory if one is given.
+
+    Parameters
+    ----------
+    out_dir : path or None
+        Sweep directory (created if missing). None: keep results in memory only.
+    retry_failed : bool
+        On reload, forget runs that ended in an error so they are run again.
+    """
+
+    def __init__(self, out_dir: str | os.PathLike | None = None, *, retry_failed: bool = False):
+        self.out_dir = None if out_dir is None else Path(out_dir)
+        self.results: dict[str, RunResult] = {}
+        self.reloaded = 0
+        self.skipped_lines = 0
+        if self.out_dir is None:
+            return
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ConfigError(f"cannot create sweep directory {self.out_dir}: {e}") from None
+        path = self.out_dir / RUNS_JSONL
+        if path.exists():
+            self._reload(path, retry_failed)
+
+    def _reload(self, path: Path, retry_failed: bool) -> None:
+        with path.open(encoding="utf-8") as f:
+            for line in f:
+                if not line.strip():
+                    continue
+                try:
+                    rec = json.loads(line)
+                    res = result_from_record(rec)
+                except (ValueError, KeyError, TypeError):
+                    # a line cut by a kill, or from another RunConfig version: run it again
+                    self.skipped_lines += 1
+                    continue
+                if res.error is not None and retry_failed:
+                    continue
+                self.results[config_key(res.config)] = res
+        self.reloaded = len(self.results)
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.results
+
+    def __len__(self) -> int:
+        return len(self.results)
+
+    def get(self, key: str) -> RunResult | None:
+        return self.results.get(key)
+
+    def add(self, result: RunResult) -> None:
+        """Record a finished run (and append it to ``runs.jsonl`` / rewrite ``runs.csv``)."""
+        key = config_key(result.config)
+        self.results[key] = result
+        if self.out_dir is None:
+            return
+        line = json.dumps(result_record(result), sort_keys=True)
+        with (self.out_dir / RUNS_JSONL).open("a", encoding="utf-8") as f:
+            f.write(line + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.write_csv()
+
+    def write_csv(self) -> None:
+        """Rewrite ``runs.csv`` from all records (atomic replace)."""
+        if self.out_dir is None:
+            return
+        cfg_cols = [f.name for f in dataclasses.fields(RunConfig)]
+        metric_cols = sorted({k for r in self.results.values() for k in r.metrics})
+        cols = ["key", *cfg_cols, "error", "wall_time_s", "log", *metric_cols]
+        tmp = self.out_dir / (RUNS_CSV + ".tmp")
+        with tmp.open("w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            for key, r in self.results.items():
+                cfg = r.config.as_dict()
+                row = [key, *(cfg[c] for c in cfg_cols), r.error or "", r.wall_time_s, r.log or ""]
+                for c in metric_cols:
+                    v = plain(r.metrics.get(c))
+                    row.append("" if v is None else json.dumps(v) if isinstance(v, list) else v)
+                w.writerow(row)
+        os.replace(tmp, self.out_dir / RUNS_CSV)

@@ -1,0 +1,260 @@
+"""The threshold search on a lattice, as a generator that asks for runs and is told outcomes.
+
+A rollover speed (lowest entry speed that rolls over) and a rollover
+threshold (lowest CG height that rolls over) are the same question: on a
+lattice ``lo, lo + res, ..., hi`` of one setting, where does the outcome
+first turn from "stays up" (False) to "rolls over" (True)?
+
+:func:`lattice_search` answers it by a coarse scan (every ``stride``-th
+lattice point) then a bisection (or a k-section with ``probes`` points a
+round) of the first False -> True bracket down to one lattice step. With a
+``hint`` (the regression's baseline value) it skips the scan: it probes just
+outside ``hint +- tolerance``, gallops outward if the answer moved, then
+bisects. After every round the outcomes seen so far are checked: a False above
+a True (rolls at 70, not at 75, rolls at 80) is a non-monotonic outcome; it
+is reported with every transition and never bisected over. A run that failed
+(outcome None) is left out of the pattern and its neighbours are probed
+instead.
+
+The generator yields lists of lattice indices to run, is sent the list of
+outcomes (True / False / None for a failed run) in the same order, and
+returns a :class:`SearchOutcome`. It knows nothing of MuJoCo or executors:
+:mod:`bench.sweep` drives it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Generator
+from dataclasses import dataclass, field
+
+from bench.config import ConfigError
+
+Outcome = bool | None
+SearchGen = Generator[list[int], list[Outcome], "SearchOutcome"]
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """Values ``lo + k * resolution`` for k = 0..n, and the coarse-scan stride.
+
+    Attributes
+    ----------
+    lo, hi : float
+        Searched range (hi is moved down onto the lattice), in the unit of the setting.
+    step : float
+        Coarse-scan spacing; must be a whole multiple of ``resolution``.
+    resolution : float
+        Final bracket width.
+    """
+
+    lo: float
+    hi: float
+    step: float
+    resolution: float
+
+    def __post_init__(self) -> None:
+        for name in ("lo", "hi", "step", "resolution"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"search {name} must be a finite number, got {v!r}")
+        if self.resolution <= 0 or self.step <= 0:
+            raise ConfigError(
+                f"search step ({self.step}) and resolution ({self.resolution}) must be positive"
+            )
+        if self.hi <= self.lo:
+            raise ConfigError(f"search range {self.lo}:{self.hi} is empty (need lo < hi)")
+        ratio = self.step / self.resolution
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ConfigError(
+                f"search step {self.step} must be a whole multiple of the resolution {self.resolution}"
+            )
+
+    @property
+    def n(self) -> int:
+        """Index of the last lattice point (hi rounded down onto the lattice)."""
+        return int(math.floor((self.hi - self.lo) / self.resolution + 1e-6))
+
+    @property
+    def stride(self) -> int:
+        """Coarse-scan spacing in lattice steps."""
+        return int(round(self.step / self.resolution))
+
+    def value(self, k: int) -> float:
+        """Setting at lattice index ``k`` (rounded to 1e-9 so keys are reproducible)."""
+        return round(self.lo + k * self.resolution, 9)
+
+    def index(self, value: float) -> int:
+        """Nearest lattice index of ``value``, clipped to the lattice."""
+        return min(self.n, max(0, int(round((value - self.lo) / self.resolution))))
+
+    def coarse(self) -> list[int]:
+        ks = list(range(0, self.n + 1, self.stride))
+        if ks[-1] != self.n:
+            ks.append(self.n)
+        return ks
+
+    def estimate_runs(self, probes: int = 1) -> int:
+        """Expected runs of a scan + bisection (for a progress bar)."""
+        rounds = math.ceil(math.log(max(self.stride, 1)) / math.log(probes + 1) - 1e-9)
+        return len(self.coarse()) + rounds * probes
+
+
+STATUS = {
+    "found": "lowest rolling value bracketed to the resolution",
+    "never": "no rollover anywhere in the searched range",
+    "below_range": "rolls over already at the low end of the range",
+    "non_monotonic": "outcome turns back (rolls, then not, then rolls): not bisected",
+    "unresolved": "failed runs left the bracket wider than the resolution",
+}
+"""What a :class:`SearchOutcome` status means."""
+
+
+@dataclass(frozen=True)
+class SearchOutcome:
+    """What a search found, in the setting's own unit.
+
+    Attributes
+    ----------
+    value : float or None
+        Lowest value seen to roll over at the end of the search (the bracket's
+        upper end): the rollover speed / threshold. None when nothing rolled.
+    status : str
+        One of :data:`STATUS`.
+    bracket : (float or None, float or None)
+        Highest value that stayed up below ``value``, and ``value``.
+    points : list of (float, bool or None)
+        Every value run, sorted, with its outcome (None: the run failed).
+    transitions : list of (float, float)
+        Adjacent run values whose outcomes differ (more than one: non-monotonic).
+    resolution : float
+        Lattice step.
+    runs : int
+        Runs this search asked for.
+    """
+
+    value: float | None
+    status: str
+    bracket: tuple[float | None, float | None]
+    points: list[tuple[float, Outcome]] = field(default_factory=list)
+    transitions: list[tuple[float, float]] = field(default_factory=list)
+    resolution: float = float("nan")
+    runs: int = 0
+
+    @property
+    def failed(self) -> list[float]:
+        return [v for v, o in self.points if o is None]
+
+
+def _pattern(known: dict[int, Outcome]) -> tuple[int, int | None, bool, list[tuple[int, int]]]:
+    """(last False below the first True or -1, first True or None, monotone?, transitions)."""
+    seen = sorted((k, o) for k, o in known.items() if o is not None)
+    first_true = next((k for k, o in seen if o), None)
+    if first_true is None:
+        below = -1 if not seen else seen[-1][0]
+        return below, None, True, []
+    below = max((k for k, o in seen if not o and k < first_true), default=-1)
+    monotone = all(o for k, o in seen if k > first_true)
+    transitions = [(a, b) for (a, oa), (b, ob) in zip(seen, seen[1:], strict=False) if oa != ob]
+    return below, first_true, monotone, transitions
+
+
+def _probes(a: int, b: int, known: dict[int, Outcome], probes: int) -> list[int]:
+    """Up to ``probes`` untried indices strictly inside (a, b), evenly spread."""
+    cand = [k for k in range(a + 1, b) if k not in known]
+    if not cand:
+        return []
+    picks = {cand[(len(cand) * (j + 1)) // (probes + 1)] for j in range(probes)}
+    return sorted(picks)
+
+
+def lattice_search(
+    lattice: Lattice,
+    *,
+    probes: int = 1,
+    hint: float | None = None,
+    tolerance: float | None = None,
+) -> SearchGen:
+    """Find the lowest lattice value whose outcome is True (see module docstring).
+
+    Parameters
+    ----------
+    lattice : Lattice
+        Values to search.
+    probes : int
+        Runs per refinement round (1: bisection; k: the bracket is cut in k + 1).
+    hint : float or None
+        Expected answer (e.g. a baseline): start from it instead of a coarse scan.
+    tolerance : float or None
+        With ``hint``: first probe ``hint - tolerance - resolution`` (expected to
+        stay up) and ``hint + tolerance`` (expected to roll); default one step.
+    """
+    if probes < 1:
+        raise ConfigError(f"probes must be >= 1, got {probes}")
+    known: dict[int, Outcome] = {}
+    asked = 0
+
+    def ask(ks):
+        nonlocal asked
+        new = sorted({k for k in ks if k not in known and 0 <= k <= lattice.n})
+        if new:
+            outs = yield new
+            if len(outs) != len(new):
+                raise RuntimeError("search was sent the wrong number of outcomes")
+            known.update(zip(new, outs, strict=True))
+            asked += len(new)
+
+    if hint is None:
+        yield from ask(lattice.coarse())
+    else:
+        h = lattice.index(hint)
+        tol = 1 if tolerance is None else max(1, int(round(tolerance / lattice.resolution)))
+        lo_k, hi_k, step = h - tol - 1, h + tol, tol + 1
+        yield from ask([max(0, lo_k), min(lattice.n, hi_k)])
+        # gallop outward until the bracket holds (a False below, a True above)
+        while True:
+            below, first_true, monotone, _ = _pattern(known)
+            if not monotone:
+                break
+            need = []
+            if first_true is not None and below < 0 and min(known) > 0:
+                need.append(max(0, min(known) - 2 * step))
+            if first_true is None and max(known) < lattice.n:
+                need.append(min(lattice.n, max(known) + 2 * step))
+            if not need:
+                if any(o is None for o in known.values()):
+                    yield from ask(lattice.coarse())  # a failed probe: fall back to the scan
+                break
+            step *= 2
+            yield from ask(need)
+
+    while True:
+        below, first_true, monotone, _ = _pattern(known)
+        if not monotone or first_true is None:
+            break
+        ks = _probes(below, first_true, known, probes)
+        if not ks:
+            break
+        yield from ask(ks)
+
+    below, first_true, monotone, transitions = _pattern(known)
+    v = lattice.value
+    if not monotone:
+        status = "non_monotonic"
+    elif first_true is None:
+        status = "never"
+    elif first_true == 0:
+        status = "below_range"
+    elif first_true - below == 1:
+        status = "found"
+    else:
+        status = "unresolved"
+    return SearchOutcome(
+        value=None if first_true is None else v(first_true),
+        status=status,
+        bracket=(None if below < 0 else v(below), None if first_true is None else v(first_true)),
+        points=[(v(k), o) for k, o in sorted(known.items())],
+        transitions=[(v(a), v(b)) for a, b in transitions],
+        resolution=lattice.resolution,
+        runs=asked,
+    )

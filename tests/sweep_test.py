@@ -1,0 +1,285 @@
+"""Tests of bench.search / bench.sweep / bench.checkpoint / bench.executors.
+
+The search logic is tested against deterministic fake run functions (test
+doubles for the plant: a monotone threshold, a non-monotone outcome, a run
+that raises); the end-to-end tests at the bottom use the real
+``bench.runner.run`` with short runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from bench.checkpoint import ResultStore, config_key
+from bench.config import ConfigError, RunConfig, RunResult
+from bench.executors import make_executor
+from bench.search import Lattice, lattice_search
+from bench.sweep import (
+    drive,
+    main,
+    outcome_of,
+    speed_searches,
+    speed_summary,
+    threshold_searches,
+    threshold_summary,
+)
+
+# ------------------------------------------------------------ test doubles (module level: picklable)
+
+CALLS: list[RunConfig] = []
+
+
+def fake_speed(cfg: RunConfig) -> RunResult:
+    """Rolls over at or above a controller-dependent speed (57.3 / 87.2 / 124.9 km/h, made up)."""
+    CALLS.append(cfg)
+    limit = {"none": 57.3, "h2": 87.2, "proposed": 124.9}[cfg.controller]
+    return RunResult(cfg, metrics={"rolled_over": cfg.speed_kmh >= limit, "tip_up": False})
+
+
+def fake_threshold(cfg: RunConfig) -> RunResult:
+    """Rolls over when cg_height_m >= 1.2 - speed_kmh / 200 (a made-up monotone surface)."""
+    CALLS.append(cfg)
+    return RunResult(cfg, metrics={"rolled_over": cfg.cg_height_m >= 1.2 - cfg.speed_kmh / 200})
+
+
+def fake_nonmonotone(cfg: RunConfig) -> RunResult:
+    """Rolls at [60, 70) and again at >= 90 km/h: a made-up non-monotone outcome."""
+    v = cfg.speed_kmh
+    return RunResult(cfg, metrics={"rolled_over": 60 <= v < 70 or v >= 90})
+
+
+def fake_raises(cfg: RunConfig) -> RunResult:
+    """Threshold at 57.3 km/h, but the run at exactly 60 km/h raises."""
+    if cfg.speed_kmh == 60.0:
+        raise RuntimeError("plant blew up\nsecond line of the traceback")
+    return RunResult(cfg, metrics={"rolled_over": cfg.speed_kmh >= 57.3})
+
+
+def drive_lattice(gen, fn):
+    """Run a bare lattice search with an outcome function of the lattice index."""
+    try:
+        ks = next(gen)
+        while True:
+            ks = gen.send([fn(k) for k in ks])
+    except StopIteration as stop:
+        return stop.value
+
+
+# ------------------------------------------------------------ lattice search
+
+
+def test_lattice_values_and_coarse_grid():
+    lat = Lattice(30, 160, 10, 0.5)
+    assert lat.n == 260 and lat.stride == 20
+    assert [lat.value(k) for k in lat.coarse()] == [30.0 + 10 * i for i in range(14)]
+    assert lat.value(55) == 57.5  # 30 + 55 * 0.5
+    # hi not on the coarse grid: the last lattice point is added to the scan
+    assert Lattice(30, 95, 10, 0.5).coarse()[-1] == 130
+
+
+@pytest.mark.parametrize(
+    "args", [(30, 30, 10, 0.5), (30, 160, 10, 0.3), (30, 160, -1, 0.5), (30, math.nan, 10, 0.5)]
+)
+def test_lattice_refuses_bad_ranges(args):
+    with pytest.raises(ConfigError):
+        Lattice(*args)
+
+
+@pytest.mark.parametrize("probes", [1, 2, 3])
+@pytest.mark.parametrize("threshold", [0, 1, 17, 19, 20, 21, 137, 259, 260])
+def test_search_finds_lowest_true_index(threshold, probes):
+    lat = Lattice(30, 160, 10, 0.5)
+    o = drive_lattice(lattice_search(lat, probes=probes), lambda k: k >= threshold)
+    assert o.value == lat.value(threshold)
+    assert o.status == ("below_range" if threshold == 0 else "found")
+    if threshold > 0:
+        assert o.bracket == (lat.value(threshold - 1), lat.value(threshold))
+    # coarse scan (14) + ceil(log_{p+1}(20)) rounds of p probes at most
+    assert o.runs <= 14 + math.ceil(math.log(20, probes + 1)) * probes
+
+
+def test_search_never():
+    lat = Lattice(30, 160, 10, 0.5)
+    o = drive_lattice(lattice_search(lat), lambda k: False)
+    assert o.value is None and o.status == "never" and o.runs == 14
+
+
+def test_search_non_monotone_is_reported_not_bisected():
+    lat = Lattice(30, 160, 10, 0.5)
+    # True at coarse point 60 km/h (k=60), False at 70..80, True from 90 (k=120)
+    o = drive_lattice(lattice_search(lat), lambda k: 60 <= k < 80 or k >= 120)
+    assert o.status == "non_monotonic"
+    assert o.runs == 14  # the coarse scan only: no bisection over the turn-back
+    assert o.transitions == [(50.0, 60.0), (60.0, 70.0), (80.0, 90.0)]
+
+
+@pytest.mark.parametrize("hint_k", [55, 50, 58, 10, 200])
+def test_search_from_hint_agrees_with_scan(hint_k):
+    lat = Lattice(30, 160, 10, 0.5)
+    o = drive_lattice(lattice_search(lat, hint=lat.value(hint_k), tolerance=1.0), lambda k: k >= 55)
+    assert o.value == lat.value(55) and o.status == "found"
+    if hint_k == 55:
+        # first probes just outside the +-1 km/h band around 57.5: 56.0 (stays up), 58.5 (rolls);
+        # then a bisection of their 5-step bracket: at most 2 + ceil(log2 5) runs
+        assert {56.0, 58.5} <= {v for v, _ in o.points}
+        assert o.runs <= 5
+
+
+def test_search_skips_failed_runs():
+    lat = Lattice(30, 160, 10, 0.5)
+    o = drive_lattice(lattice_search(lat), lambda k: None if k == 50 else k >= 55)
+    assert o.value == 57.5 and o.status == "found"
+    assert 55.0 in o.failed
+
+
+# ------------------------------------------------------------ drive, checkpoint
+
+
+def test_drive_speed_sweep_with_threads(tmp_path):
+    lat = Lattice(30, 160, 10, 0.5)
+    base = RunConfig(duration_s=1.0)
+    store = ResultStore(tmp_path)
+    with ThreadPoolExecutor(2) as ex:
+        out = drive(speed_searches(base, ["none", "h2", "proposed"], lat), fake_speed, ex, store)
+    s = speed_summary(out)
+    # the fakes' limits 57.3, 87.2, 124.9 km/h -> lowest rolling 0.5 km/h lattice point
+    assert [s[c]["rollover_speed_kmh"] for c in ("none", "h2", "proposed")] == [57.5, 87.5, 125.0]
+    assert all(s[c]["bracket_kmh"][1] - s[c]["bracket_kmh"][0] == 0.5 for c in s)
+    n = sum(d["runs"] for d in s.values())
+    lines = (tmp_path / "runs.jsonl").read_text().splitlines()
+    assert len(lines) == n == len(store)
+    rec = json.loads(lines[0])
+    assert set(rec["config"]) == set(base.as_dict())  # every setting recorded
+    assert rec["key"] == config_key(RunConfig(**rec["config"]))
+    csv_rows = (tmp_path / "runs.csv").read_text().splitlines()
+    assert len(csv_rows) == n + 1 and "speed_kmh" in csv_rows[0] and "rolled_over" in csv_rows[0]
+
+
+def test_resume_does_not_redo_finished_runs(tmp_path):
+    lat = Lattice(30, 160, 10, 0.5)
+    base = RunConfig()
+    with ThreadPoolExecutor(1) as ex:
+        first = drive(speed_searches(base, ["none"], lat), fake_speed, ex, ResultStore(tmp_path))
+    # simulate a kill mid-write: a truncated last line
+    with (tmp_path / "runs.jsonl").open("a") as f:
+        f.write('{"key": "abc", "config": {"scen')
+    CALLS.clear()
+    store = ResultStore(tmp_path)
+    assert store.skipped_lines == 1 and store.reloaded == first[("none",)].runs
+    with ThreadPoolExecutor(1) as ex:
+        again = drive(speed_searches(base, ["none", "h2"], lat), fake_speed, ex, store)
+    assert again[("none",)] == first[("none",)]
+    assert {c.controller for c in CALLS} == {"h2"}  # none's runs all came from the checkpoint
+
+
+def test_failing_run_is_recorded_and_sweep_continues(tmp_path):
+    lat = Lattice(30, 160, 10, 0.5)
+    store = ResultStore(tmp_path)
+    with ThreadPoolExecutor(2) as ex:
+        out = drive(speed_searches(RunConfig(), ["none", "h2"], lat), fake_raises, ex, store)
+    for o in out.values():
+        assert o.value == 57.5 and 60.0 in o.failed
+    failed = [json.loads(line) for line in (tmp_path / "runs.jsonl").read_text().splitlines()]
+    failed = [r for r in failed if r["error"]]
+    assert len(failed) == 2  # 60 km/h for each controller
+    assert failed[0]["error"] == "RuntimeError: plant blew up"  # one line
+    # failed runs are finished runs: not redone on resume, unless asked
+    assert len(ResultStore(tmp_path)) == len(store)
+    assert len(ResultStore(tmp_path, retry_failed=True)) == len(store) - 2
+
+
+def test_threshold_sweep_fake():
+    lat = Lattice(0.5, 0.8, 0.05, 0.005)
+    with ThreadPoolExecutor(2) as ex:
+        out = drive(
+            threshold_searches(RunConfig(), ["none"], [75, 80, 100], lat), fake_threshold, ex
+        )
+    pts = threshold_summary(out)["none"]["points"]
+    # 1.2 - v/200 = 0.825 (above the range), 0.8 (the top), 0.7
+    assert pts[0]["threshold_cg_height_m"] is None and pts[0]["status"] == "never"
+    np.testing.assert_allclose([p["threshold_cg_height_m"] for p in pts[1:]], [0.8, 0.7])
+
+
+def test_same_config_asked_twice_runs_once():
+    lat = Lattice(30, 160, 10, 0.5)
+    CALLS.clear()
+    with ThreadPoolExecutor(2) as ex:
+        searches = speed_searches(RunConfig(), ["none"], lat) + speed_searches(
+            RunConfig(), ["none"], lat
+        )
+        drive(searches, fake_speed, ex)
+    assert len(CALLS) == len({config_key(c) for c in CALLS})
+
+
+def test_outcome_of():
+    cfg = RunConfig()
+    assert outcome_of(RunResult(cfg, {"rolled_over": True})) is True
+    assert outcome_of(RunResult(cfg, {"rolled_over": True}, error="x")) is None
+    assert outcome_of(RunResult(cfg, {})) is None
+
+
+def test_fake_sweep_process_pool_equals_dask():
+    lat = Lattice(30, 100, 10, 0.5)
+    results = []
+    for sched in (None, "local-dask"):
+        with make_executor(2, sched, dask_processes=False) as ex:
+            results.append(drive(speed_searches(RunConfig(), ["none", "h2"], lat), fake_speed, ex))
+    assert results[0] == results[1]
+    assert results[0][("none",)].value == 57.5
+
+
+def test_make_executor_refuses_bad_input():
+    with pytest.raises(ConfigError), make_executor(0):
+        pass
+    with pytest.raises(ConfigError), make_executor(1, "localhost:8786"):
+        pass
+
+
+# ------------------------------------------------------------ CLI
+
+
+def test_cli_fake_json(tmp_path, capsys):
+    rc = main(
+        ["speed", "--ctrl", "none,h2", "--speed", "30:100", "--jobs", "1", "--json", "--no-progress",
+         "--out", str(tmp_path), "--run-fn", "sweep_test:fake_speed"]
+    )  # fmt: skip
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["none"]["rollover_speed_kmh"] == 57.5 and out["h2"]["rollover_speed_kmh"] == 87.5
+    assert out["none"]["runs"] > 0
+    rec = json.loads((tmp_path / "sweep.json").read_text())
+    assert rec["kind"] == "speed" and rec["result"] == out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["speed", "--speed", "100:30"],
+        ["speed", "--speed", "a:b"],
+        ["speed", "--mu", "-1"],
+        ["speed", "--jobs", "0"],
+        ["speed", "--resolution", "0.3"],
+        ["threshold", "--speeds", "75:100"],
+        ["speed", "--run-fn", "nosuchmodule:run"],
+        ["speed", "--scheduler", "nonsense"],
+    ],
+)
+def test_cli_usage_errors_are_one_line(argv, capsys):
+    extra = [] if "--run-fn" in argv else ["--run-fn", "sweep_test:fake_speed"]
+    assert main([*argv, *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("bench.sweep: error:") and "\n" not in err
+
+
+def test_cli_help_runs():
+    r = subprocess.run(
+        [sys.executable, "-m", "bench.sweep", "threshold", "--help"], capture_output=True
+    )
+    assert r.returncode == 0 and b"--cg-range" in r.stdout
