@@ -39,8 +39,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.interface import Commands
+
 __all__ = [
     "REGISTRY",
+    "ClosedLoop",
     "ControllerError",
     "ControllerInfo",
     "NoControl",
@@ -160,6 +163,40 @@ class StateFeedback:
         m_yaw = -(a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3 + a4 * rd)
         m_roll = -(b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3 + b4 * rd)
         return m_yaw, m_roll, rd
+
+
+class ClosedLoop:
+    """The control-rate callback of a run: controller -> distributor -> ABS -> Commands.
+
+    Parameters
+    ----------
+    controller : NoControl or StateFeedback
+        Upper level, ``controller(meas) -> (M_yaw, M_roll, r_d)``.
+    distributor : controllers.distributor.Distributor
+        Lower level, Eq. 14-16 with the plant's limits.
+    abs_ : controllers.abs.ABS or None
+        Per-wheel slip control of the brake pressures (None: off).
+
+    Calling it with a :class:`controllers.interface.Measurement` returns the
+    :class:`controllers.interface.Commands` for this control step.
+    """
+
+    def __init__(self, controller, distributor, abs_=None) -> None:
+        self.controller = controller
+        self.distributor = distributor
+        self.abs = abs_
+
+    def reset(self) -> None:
+        self.controller.reset()
+        if self.abs is not None:
+            self.abs.reset()
+
+    def __call__(self, meas) -> Commands:
+        m_yaw, m_roll, rd = self.controller(meas)
+        pressure, force = self.distributor(m_yaw, m_roll)
+        if self.abs is not None:
+            pressure = self.abs(pressure, meas.slip_ratio, meas.vx)
+        return Commands(pressure, force, m_yaw, m_roll, rd)
 
 
 @dataclass(frozen=True)

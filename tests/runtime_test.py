@@ -9,6 +9,7 @@ from scipy import signal
 from controllers.interface import Measurement
 from controllers.runtime import (
     REGISTRY,
+    ClosedLoop,
     ControllerError,
     NoControl,
     ReferenceYaw,
@@ -115,3 +116,24 @@ def test_registry_builds_designed_controllers(name):
     # sign sanity of the designed law: leaning right (phi > 0) asks for a negative roll moment
     _, m_roll, _ = ctrl(meas(phi=0.05))
     assert m_roll < 0
+
+
+def test_closed_loop_chains_controller_distributor_abs():
+    from controllers.abs import ABS
+    from controllers.distributor import Distributor
+
+    K = np.zeros((2, 5))
+    K[0, 1] = 10000.0  # M_yaw = -10000 r
+    K[1, 3] = 40000.0  # M_roll = -40000 phi
+    dist = Distributor.for_vehicle(VEH)
+    loop = ClosedLoop(StateFeedback(K, VEH, 0.01), dist, ABS(0.01, VEH.brake_tau))
+    cmd = loop(meas(r=0.3, phi=0.05))
+    np.testing.assert_allclose([cmd.yaw_moment, cmd.roll_moment], [-3000.0, -2000.0])
+    p, f = dist(-3000.0, -2000.0)
+    np.testing.assert_allclose(cmd.brake_pressure, p)  # zero slip: the ABS lets it through
+    np.testing.assert_allclose(cmd.suspension_force, f)
+    assert cmd.brake_pressure[1] > 0 and cmd.brake_pressure[0] == 0  # M_yaw < 0: right wheels
+    # a locking right-front wheel is dumped
+    z = np.zeros(4)
+    m2 = Measurement(0.01, 22.0, 0.0, 0.3, 0.05, 0.0, 0.0, 0.0, z, np.array([0, -0.5, 0, 0]), z)
+    assert loop(m2).brake_pressure[1] == 0.0
