@@ -43,6 +43,8 @@ class RunConfig:
         Run length, s (None: the scenario's own).
     payload_kg : float
         Extra mass at the CG, kg.
+    scenario_file : str or None
+        Input file of a scenario that reads one (the ``csv`` handwheel profile), else None.
     """
 
     scenario: str = "fishhook"
@@ -57,6 +59,7 @@ class RunConfig:
     control_hz: float = 100.0
     duration_s: float | None = None
     payload_kg: float = 0.0
+    scenario_file: str | None = None
 
     def __post_init__(self) -> None:
         def finite(name: str, lo: float, hi: float, optional: bool = False) -> None:
@@ -77,6 +80,8 @@ class RunConfig:
         finite("payload_kg", 0.0, 2000.0)
         if self.direction not in ("left", "right"):
             raise ConfigError(f"direction must be 'left' or 'right', got {self.direction!r}")
+        if self.scenario_file is not None and not isinstance(self.scenario_file, str):
+            raise ConfigError(f"scenario_file must be a path string, got {self.scenario_file!r}")
 
     def replace(self, **changes: object) -> RunConfig:
         return dataclasses.replace(self, **changes)
