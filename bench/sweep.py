@@ -191,7 +191,7 @@ def drive(
         for fut in by_future:
             fut.cancel()
         bar.close()
-    return outcomes
+    return {s.name: outcomes[s.name] for s in searches}  # in the order asked, not of finishing
 
 
 def speed_searches(
