@@ -1,0 +1,236 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+from bench.metrics import (
+    MetricsError,
+    body_tilt,
+    critical_roll_angle,
+    metrics,
+    rollover_events,
+)
+from bench.trace import CORNERS, SIGNALS, Trace, TraceBuilder
+
+META = {"cg_height_m": 0.6, "track_m": 1.5}
+# static-stability angle for h = 0.6 m, t = 1.5 m: atan(0.75 / 0.6) = 51.34 deg
+PHI_CRIT = math.atan(0.75 / 0.6)
+
+
+def make_trace(t: np.ndarray, meta=META, **cols) -> Trace:
+    """A full-catalogue trace (bench.trace.SIGNALS) of zeros, upright, with ``cols`` overriding."""
+    b = TraceBuilder([(n, u) for n, u, _ in SIGNALS], len(t))
+    for _ in t:
+        b.row()[:] = 0.0
+    b.data[:, b.index["t"]] = t
+    b.data[:, b.index["qw"]] = 1.0
+    b.data[:, b.index["yaw_rate_ref"]] = np.nan
+    b.data[:, b.index["speed"]] = 80 / 3.6
+    b.data[:, b.index["vx"]] = 80 / 3.6
+    roll = cols.get("roll")
+    if roll is not None and "qw" not in cols:  # chassis quaternion of a pure roll
+        b.data[:, b.index["qw"]] = np.cos(roll / 2)
+        b.data[:, b.index["qx"]] = np.sin(roll / 2)
+    for name, v in cols.items():
+        b.data[:, b.index[name]] = v
+    return b.build(meta)
+
+
+def rolling(rate_dps: float = 60.0, dt: float = 0.01, sign: float = 1.0):
+    t = np.arange(0.0, 3.0 + dt / 2, dt)
+    phi = sign * np.radians(rate_dps) * t  # 0 -> 180 deg in 3 s
+    return t, phi
+
+
+# ---------------------------------------------------------------- rollover
+
+
+def test_critical_angle():
+    np.testing.assert_allclose(critical_roll_angle(0.6, 1.5), PHI_CRIT)
+    with pytest.raises(MetricsError, match="cg_height_m must be a positive number"):
+        critical_roll_angle(float("nan"), 1.5)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_rolling_trace_rolls_over_at_the_static_stability_angle(sign):
+    t, phi = rolling(sign=sign)
+    tr = make_trace(t, roll=phi, roll_rate=sign * np.radians(60.0) * np.ones_like(t))
+    m = metrics(tr)
+    assert m["rolled_over"] and m["overturned"]
+    assert m["rollover_reason"] == "static-stability angle"
+    # first 10 ms sample at or past 51.34 deg at 60 deg/s: t = 51.34 / 60 = 0.856 s -> 0.86 s
+    np.testing.assert_allclose(m["rollover_time_s"], 0.86, atol=1e-9)
+    np.testing.assert_allclose(m["critical_roll_deg"], math.degrees(PHI_CRIT))
+    # peaks stop at the rollover sample; the tilt covers the whole run (180 deg)
+    np.testing.assert_allclose(m["peak_roll_deg"], 60.0 * 0.86, rtol=1e-9)
+    np.testing.assert_allclose(m["max_tilt_deg"], 180.0, atol=1e-6)
+    np.testing.assert_allclose(m["peak_window_end_s"], 0.86, atol=1e-9)
+
+
+def test_recovering_trace_does_not_roll_over():
+    t = np.linspace(0.0, 4.0, 401)
+    phi = np.radians(30.0) * np.sin(np.pi * t / 4)  # peaks at 30 deg and returns
+    rate = np.radians(30.0) * np.pi / 4 * np.cos(np.pi * t / 4)
+    m = metrics(make_trace(t, roll=phi, roll_rate=rate))
+    assert not m["rolled_over"] and not m["overturned"]
+    assert m["rollover_time_s"] is None and m["rollover_reason"] is None
+    np.testing.assert_allclose(m["peak_roll_deg"], 30.0, rtol=1e-9)
+    np.testing.assert_allclose(m["peak_window_end_s"], 4.0)
+
+
+def test_balance_point_without_outward_rate_is_not_a_rollover():
+    # the roll just touches phi_crit with zero rate, then falls back: not unstable roll
+    t = np.linspace(0.0, 2.0, 201)
+    phi = PHI_CRIT * (1 - (t - 1) ** 2)
+    rate = -2 * PHI_CRIT * (t - 1)
+    assert phi.max() == PHI_CRIT
+    m = metrics(make_trace(t, roll=phi, roll_rate=rate))
+    assert not m["rolled_over"]
+    # a hair higher and still rising when it passes: rolled over
+    m = metrics(make_trace(t, roll=1.01 * phi, roll_rate=1.01 * rate))
+    assert m["rolled_over"] and m["rollover_time_s"] < 1.0
+
+
+def test_overturn_from_the_quaternion_when_the_roll_column_folds():
+    # a plant whose roll readout folds at 90 deg (asin-like): the quaternion still shows the overturn
+    t, phi = rolling(rate_dps=90.0)
+    folded = np.arcsin(np.sin(phi))
+    tr = make_trace(
+        t,
+        roll=folded,
+        roll_rate=np.zeros_like(t),  # rate read as 0: the angle test can't fire
+        qw=np.cos(phi / 2),
+        qx=np.sin(phi / 2),
+    )
+    m = metrics(tr)
+    assert m["rolled_over"] and m["rollover_reason"] == "overturned"
+    # tilt reaches 90 deg at t = 1.0 s (90 deg/s)
+    np.testing.assert_allclose(m["rollover_time_s"], 1.0, atol=1e-9)
+
+
+def test_wrapped_roll_is_unwrapped():
+    t = np.linspace(0.0, 1.0, 11)
+    deg = np.array([150, 160, 170, 179, -179, -170, -160, -150, -140, -130, -120], float)
+    ev = rollover_events(make_trace(t, roll=np.radians(deg), roll_rate=np.ones_like(t)), PHI_CRIT)
+    assert ev["overturned"]
+    np.testing.assert_allclose(ev["max_tilt_deg"], 240.0, atol=1e-9)  # |unwrapped roll|
+
+
+def test_body_tilt():
+    a = np.radians([0.0, 30.0, 120.0])
+    # pure roll by a: tilt a; pure pitch by a: tilt a (quaternion about x, then about y)
+    np.testing.assert_allclose(body_tilt(np.cos(a / 2), np.sin(a / 2), 0 * a, 0 * a), a, atol=1e-12)
+    np.testing.assert_allclose(body_tilt(np.cos(a / 2), 0 * a, np.sin(a / 2), 0 * a), a, atol=1e-12)
+    # yaw does not tilt
+    np.testing.assert_allclose(
+        body_tilt(np.cos(a / 2), 0 * a, 0 * a, np.sin(a / 2)), 0.0, atol=1e-7
+    )
+
+
+# ---------------------------------------------------------------- tip-up
+
+
+def lifts(n: int, **per_corner) -> dict:
+    out = {f"wheel_lift_{c}": np.zeros(n) for c in CORNERS}
+    for c, (idx, value) in per_corner.items():
+        out[f"wheel_lift_{c}"][idx] = value
+    return out
+
+
+def test_tip_up_for_one_sample_of_both_left_wheels():
+    t = np.linspace(0, 1, 101)
+    m = metrics(make_trace(t, **lifts(101, fl=([40], 0.06), rl=([40], 0.06))))
+    assert m["tip_up"] and m["tip_up_side"] == "left"
+    np.testing.assert_allclose(m["tip_up_time_s"], 0.4)
+    np.testing.assert_allclose(m["peak_wheel_lift_mm"], 60.0)
+    assert not m["rolled_over"]
+
+
+def test_tip_up_needs_both_wheels_of_a_side_at_the_same_sample():
+    t = np.linspace(0, 1, 101)
+    # left wheels lifted but one sample apart
+    assert not metrics(make_trace(t, **lifts(101, fl=([40], 0.1), rl=([41], 0.1))))["tip_up"]
+    # diagonal lift
+    assert not metrics(
+        make_trace(t, **lifts(101, fl=(slice(30, 60), 0.1), rr=(slice(30, 60), 0.1)))
+    )["tip_up"]
+    # NHTSA 2 in = 50.8 mm, "at least": 50.7 mm is not a tip-up, 50.8 mm is
+    below = lifts(101, fr=(slice(10, 20), 0.0507), rr=(slice(10, 20), 0.0507))
+    assert not metrics(make_trace(t, **below))["tip_up"]
+    at = lifts(101, fr=(slice(10, 20), 0.0508), rr=(slice(12, 20), 0.0508))
+    m = metrics(make_trace(t, **at))
+    assert m["tip_up"] and m["tip_up_side"] == "right"
+    np.testing.assert_allclose(m["tip_up_time_s"], 0.12)
+
+
+# ---------------------------------------------------------------- peaks, speeds, output
+
+
+def test_peaks_and_speeds():
+    t = np.linspace(0, 2, 201)
+    n = len(t)
+    ay = 7.0 * np.sin(np.pi * t)
+    pressure = np.zeros(n)
+    pressure[50] = 8.5e6
+    speed = 80 / 3.6 - 3.0 * t
+    r = 0.3 * np.sin(np.pi * t)
+    tr = make_trace(
+        t,
+        ay=ay,
+        ltr=-0.8 * np.sin(np.pi * t),
+        yaw_rate=r,
+        yaw_rate_ref=r + 0.05,  # constant error 0.05 rad/s
+        yaw_moment_cmd=np.where(t > 1, -4000.0, 1000.0),
+        roll_moment_cmd=1500.0 * np.sin(2 * np.pi * t),
+        brake_pressure_rl=pressure,
+        speed=speed,
+    )
+    m = metrics(tr)
+    np.testing.assert_allclose(m["peak_ay_mps2"], 7.0, rtol=1e-9)
+    np.testing.assert_allclose(m["peak_ltr"], 0.8, rtol=1e-9)
+    np.testing.assert_allclose(m["peak_yaw_rate_error_dps"], math.degrees(0.05), rtol=1e-9)
+    np.testing.assert_allclose(m["peak_yaw_moment_nm"], 4000.0)
+    np.testing.assert_allclose(m["peak_roll_moment_nm"], 1500.0, rtol=1e-6)
+    np.testing.assert_allclose(m["peak_brake_pressure_mpa"], 8.5)
+    np.testing.assert_allclose(
+        [m["entry_speed_kmh"], m["min_speed_kmh"], m["final_speed_kmh"]],
+        [80.0, 80.0 - 3.6 * 6.0, 80.0 - 3.6 * 6.0],
+    )
+    assert m["samples"] == n and m["duration_s"] == 2.0
+    # JSON-able: plain Python types only
+    json.dumps(m)
+    assert all(v is None or type(v) in (bool, int, float, str) for v in m.values())
+
+
+def test_no_controller_gives_no_yaw_rate_error():
+    t = np.linspace(0, 1, 11)
+    assert metrics(make_trace(t))["peak_yaw_rate_error_dps"] is None  # r_d is NaN without control
+
+
+def test_peaks_exclude_the_tumble_after_rollover():
+    t, phi = rolling()
+    ay = np.where(t > 1.5, 80.0, 6.0)  # landing impact after the onset at 0.86 s
+    m = metrics(make_trace(t, roll=phi, roll_rate=np.radians(60.0) * np.ones_like(t), ay=ay))
+    np.testing.assert_allclose(m["peak_ay_mps2"], 6.0)
+
+
+def test_ltr_from_normal_loads_when_the_column_is_missing():
+    t = np.linspace(0, 1, 11)
+    cols = {"t": t, "roll": np.zeros(11)}
+    cols |= {
+        f"normal_load_{c}": np.full(11, v)
+        for c, v in zip(CORNERS, (1000.0, 3000.0, 1000.0, 3000.0), strict=True)
+    }
+    tr = Trace(cols, {k: "N" for k in cols}, META)
+    # (2000 - 6000) / 8000 = -0.5
+    np.testing.assert_allclose(metrics(tr)["peak_ltr"], 0.5)
+
+
+def test_missing_meta_is_a_clear_error_and_can_be_given():
+    t = np.linspace(0, 1, 11)
+    tr = make_trace(t, meta={})
+    with pytest.raises(MetricsError, match="trace.meta has no 'cg_height_m'"):
+        metrics(tr)
+    m = metrics(tr, cg_height_m=0.75, track_m=1.5)
+    np.testing.assert_allclose(m["critical_roll_deg"], 45.0)  # atan(0.75 / 0.75)
