@@ -173,13 +173,23 @@ def rollover_events(trace: Trace, critical_roll_rad: float) -> dict:
     }
 
 
+_META_FALLBACKS = {
+    "cg_height_m": (("cg_height_m",), ("config", "cg_height_m")),
+    "track_m": (("track_m",), ("vehicle", "track")),
+}
+
+
 def _meta_number(meta: Mapping[str, object], key: str, given: float | None) -> float:
-    v = given if given is not None else meta.get(key)
-    if v is None:
-        raise MetricsError(
-            f"trace.meta has no '{key}' (needed for the rollover angle); pass {key}="
-        )
-    return v  # type: ignore[return-value]
+    """``given``, else ``meta[key]``, else the nested run-record spelling (``meta["vehicle"]["track"]``)."""
+    if given is not None:
+        return given
+    for path in _META_FALLBACKS[key]:
+        v: object = meta
+        for k in path:
+            v = v.get(k) if isinstance(v, Mapping) else None
+        if v is not None:
+            return v  # type: ignore[return-value]
+    raise MetricsError(f"trace.meta has no '{key}' (needed for the rollover angle); pass {key}=")
 
 
 def metrics(
@@ -197,7 +207,9 @@ def metrics(
         :data:`bench.trace.SIGNALS` is used if present (a missing one gives None).
     cg_height_m, track_m : float, optional
         CG height above the road and track width, m, for the static-stability
-        angle; default ``trace.meta["cg_height_m"]`` and ``trace.meta["track_m"]``.
+        angle; default ``trace.meta["cg_height_m"]`` and ``trace.meta["track_m"]``
+        (or, as a run record nests them, ``meta["config"]["cg_height_m"]`` and
+        ``meta["vehicle"]["track"]``).
     lift_m : float
         Tip-up lift threshold, m (NHTSA 50.8 mm).
 

@@ -234,3 +234,24 @@ def test_missing_meta_is_a_clear_error_and_can_be_given():
         metrics(tr)
     m = metrics(tr, cg_height_m=0.75, track_m=1.5)
     np.testing.assert_allclose(m["critical_roll_deg"], 45.0)  # atan(0.75 / 0.75)
+
+
+def test_meta_in_the_run_record_spelling():
+    t = np.linspace(0, 1, 11)
+    tr = make_trace(t, meta={"config": {"cg_height_m": 0.75}, "vehicle": {"track": 1.5}})
+    np.testing.assert_allclose(metrics(tr)["critical_roll_deg"], 45.0)  # atan(0.75 / 0.75)
+
+
+def test_on_the_synthetic_run():
+    # bench.synthetic: a left curve whose roll passes 90 deg near the end, inner (left) wheels lifting
+    from bench.synthetic import synthetic_trace
+
+    tr = synthetic_trace(meta=META)
+    m = metrics(tr)
+    assert m["rolled_over"] and m["tip_up"] and m["tip_up_side"] == "left"
+    assert m["tip_up_time_s"] < m["rollover_time_s"]
+    # the onset is where the roll first passes 51.34 deg while rising
+    k = np.flatnonzero(tr["roll"] >= PHI_CRIT)[0]
+    np.testing.assert_allclose(m["rollover_time_s"], tr.t[k])
+    upright = metrics(synthetic_trace(roll_gain=0.3, meta=META))
+    assert not upright["rolled_over"]
