@@ -266,6 +266,8 @@ class RollRateProgram:
     def __call__(self, t: float, meas) -> float:
         sc = self.scenario
         if self.countersteer_time is None and t >= self._earliest:
+            if meas is None:
+                raise ValueError("the roll-rate fishhook needs the plant's Measurement (meas)")
             if t >= self._latest or self._sign * meas.roll_rate <= self._threshold:
                 self.countersteer_time = float(t)
         tc = self.countersteer_time if self.countersteer_time is not None else math.inf

@@ -317,3 +317,11 @@ def test_make_refuses_bad_input(name, kw, word):
     with pytest.raises(ScenarioError, match=word):
         scenarios.make(name, **kw)
     assert issubclass(ScenarioError, ValueError)
+
+
+def test_rrf_triggered_at_the_minimum_dwell_is_the_fixed_timing_fishhook():
+    # both follow SPEC §5 once the countersteer starts 250 ms after the first peak
+    fixed, rrf = Fishhook(), RollRateFishhook()
+    t = np.linspace(0.0, fixed.steer_end_s + 1.0, 5001)
+    tc = rrf.first_steer_end_s + 0.25
+    np.testing.assert_allclose(rrf.handwheel_deg(t, tc), fixed.handwheel_deg(t), atol=1e-9)
