@@ -1,0 +1,329 @@
+"""Tests of bench.mcaplog: the MCAP run log (writer, streaming sink, reader).
+
+The reference values are the synthetic trace itself (bench.synthetic): a log
+must give back exactly what was written.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from mcap_protobuf.writer import Writer as ProtobufWriter
+
+from bench import mcaplog
+from bench.mcaplog import LogError, McapSink, read_trace, write_trace
+from bench.synthetic import synthetic_trace
+from bench.trace import CORNERS, SIGNALS, Trace
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _trace(n_s: float = 3.0) -> Trace:
+    tr = synthetic_trace(duration_s=n_s, meta={"scenario": "fishhook", "controller": "none"})
+    cols = dict(tr.columns)
+    # the awkward values a run produces: NaN (no controller), -0.0, tiny and huge numbers
+    ref = cols["yaw_rate_ref"].copy()
+    ref[::3] = np.nan
+    cols["yaw_rate_ref"] = ref
+    m = cols["yaw_moment_cmd"].copy()
+    m[0], m[1], m[2] = -0.0, 5e-324, 1.7976931348623157e308
+    cols["yaw_moment_cmd"] = m
+    return Trace(cols, tr.units, tr.meta)
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+def _assert_same(a: Trace, b: Trace, rows: int | None = None) -> None:
+    rows = len(a) if rows is None else rows
+    assert b.names == a.names
+    assert len(b) == rows
+    for n in a.names:
+        # bitwise: exact float64 round trip, NaN and -0.0 included
+        np.testing.assert_array_equal(_bits(b[n]), _bits(a[n][:rows]), err_msg=n)
+    assert dict(b.units) == dict(a.units)
+
+
+META = {
+    "scenario": "fishhook",
+    "controller": "none",
+    "parameters": {"m": 1830.0, "h": 0.65},
+    "gains": np.arange(6.0).reshape(2, 3),
+    "design_costs": [{"controller": "h2", "J": 1.25}],
+}
+EVENTS = [
+    {"t": 2.5, "kind": "rollover", "text": "roll beyond 90 deg"},
+    {"t": 1.25, "kind": "tip_up", "text": "left wheels lifted 50.8 mm"},
+]
+
+
+def test_round_trip_exact(tmp_path):
+    tr = _trace()
+    p = write_trace(
+        tmp_path / "run.mcap",
+        tr,
+        META,
+        summary={"rolled_over": True, "peak_roll_deg": 93.5},
+        events=EVENTS,
+        attachments={"model.xml": b"<mujoco/>", "summary.json": b"{}"},
+    )
+    assert p == tmp_path / "run.mcap" and p.exists()
+    assert not (tmp_path / "run.mcap.part").exists()
+    back, info = read_trace(p)
+    _assert_same(tr, back)
+    assert info["truncated"] is False and info["aborted"] is None
+    assert info["meta"]["gains"] == [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]]
+    assert info["meta"]["parameters"] == {"m": 1830.0, "h": 0.65}
+    assert info["meta"]["design_costs"] == [{"controller": "h2", "J": 1.25}]
+    assert "mcap" in info["meta"]["package_versions"]
+    assert "git_revision" in info["meta"]
+    assert back.meta["scenario"] == "fishhook"
+    assert info["summary"] == {"rolled_over": True, "peak_roll_deg": 93.5}
+    assert [(e["t"], e["kind"]) for e in info["events"]] == [(1.25, "tip_up"), (2.5, "rollover")]
+    assert info["attachments"] == {"model.xml": b"<mujoco/>", "summary.json": b"{}"}
+    assert set(info["topics"]) == {"/signals", "/tf", "/events"}
+    assert info["descriptions"]["ltr"].startswith("load-transfer ratio")
+
+
+def test_schema_follows_catalogue():
+    names = [n for n, _, _ in SIGNALS]
+    fds = mcaplog.signal_descriptor_set(names)
+    (msg,) = fds.file[0].message_type
+    assert [f.name for f in msg.field] == names
+    assert [f.number for f in msg.field] == list(range(16, 16 + len(names)))
+    with pytest.raises(LogError, match="not a valid Protobuf field name"):
+        mcaplog.signal_descriptor_set(["t", "bad-name"])
+
+
+def test_other_encoder_of_the_schema_decodes(tmp_path):
+    # a file written by the generic Protobuf encoder (which omits zero fields and
+    # orders as it likes) must decode to the same values: the reader's general path
+    tr = _trace(0.5)
+    cls = mcaplog._message_class(
+        mcaplog.signal_descriptor_set(tr.names).SerializeToString(), mcaplog.SIGNAL_SCHEMA
+    )
+    p = tmp_path / "generic.mcap"
+    with open(p, "wb") as f:
+        w = ProtobufWriter(f)
+        for i in range(len(tr)):
+            msg = cls(**{n: float(tr[n][i]) for n in tr.names})
+            w.write_message("/signals", msg, log_time=i, publish_time=i)
+        w.finish()
+    back, info = read_trace(p)
+    assert back.names == tr.names
+    for n in tr.names:
+        np.testing.assert_array_equal(_bits(back[n]), _bits(tr[n]), err_msg=n)
+    assert info["meta"] == {} and info["truncated"] is False
+
+
+def test_sink_streams_to_part_and_renames(tmp_path):
+    tr = _trace(1.0)
+    final = tmp_path / "sub" / "run.mcap"
+    sink = McapSink(final, {"controller": "h2"}, chunk_rows=20)
+    data = np.stack([tr[n] for n in tr.names], axis=1)
+    for row in data[:45]:
+        sink.write_row(tr.names, tr.units, row)
+    part = final.with_name("run.mcap.part")
+    assert part.exists() and not final.exists()
+    # while running, the .part file already reads up to the last finished chunk
+    mid, info = read_trace(part)
+    assert info["truncated"] is True and len(mid) == 40
+    for row in data[45:]:
+        sink.write_row(tr.names, tr.units, row)
+    assert sink.close(summary={"ok": True}) == final
+    assert final.exists() and not part.exists()
+    back, info = read_trace(final)
+    _assert_same(tr, back)
+    assert info["truncated"] is False and back.meta["controller"] == "h2"
+
+
+def test_abort_keeps_partial_file(tmp_path, capsys):
+    tr = _trace(1.0)
+    final = tmp_path / "run.mcap"
+    sink = McapSink(final, {}, chunk_rows=1000)
+    data = np.stack([tr[n] for n in tr.names], axis=1)
+    for row in data[:30]:
+        sink.write_row(tr.names, tr.units, row)
+    kept = sink.abort("plant diverged")
+    assert kept == tmp_path / "run.partial.mcap" and kept.exists()
+    assert not final.exists() and not (tmp_path / "run.mcap.part").exists()
+    assert "partial log kept" in capsys.readouterr().err
+    back, info = read_trace(kept)
+    _assert_same(tr, back, rows=30)
+    assert info["aborted"] == "plant diverged" and info["truncated"] is False
+
+
+def test_exception_in_with_block_aborts(tmp_path):
+    tr = _trace(0.2)
+    with pytest.raises(RuntimeError), McapSink(tmp_path / "run.mcap", {}) as sink:
+        sink.write_row(tr.names, tr.units, np.stack([tr[n] for n in tr.names], axis=1)[0])
+        raise RuntimeError("boom")
+    assert (tmp_path / "run.partial.mcap").exists() and not (tmp_path / "run.mcap").exists()
+
+
+_CHILD = """
+import sys, time, numpy as np
+from bench.mcaplog import McapSink
+from bench.synthetic import synthetic_trace
+tr = synthetic_trace(duration_s=5.0)
+data = np.stack([tr[n] for n in tr.names], axis=1)
+sink = McapSink(sys.argv[1], {"controller": "none"}, chunk_rows=50)
+for row in data[:275]:
+    sink.write_row(tr.names, tr.units, row)
+print("ready", flush=True)
+time.sleep(60)
+"""
+
+
+def test_sigkill_leaves_readable_prefix(tmp_path):
+    final = tmp_path / "killed.mcap"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _CHILD, str(final)], stdout=subprocess.PIPE, env=env, text=True
+    )
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    assert not final.exists()  # never half-written under the final name
+    back, info = read_trace(final.with_name("killed.mcap.part"))
+    assert info["truncated"] is True
+    # 275 rows written, chunks of 50 finished: the last complete chunk ends at row 250
+    _assert_same(synthetic_trace(duration_s=5.0), back, rows=250)
+    assert info["meta"]["controller"] == "none"
+
+
+def test_truncated_bytes(tmp_path):
+    tr = _trace(3.0)
+    p = write_trace(tmp_path / "run.mcap", tr, {}, chunk_rows=50)
+    buf = p.read_bytes()
+    seen = set()
+    for frac in (0.97, 0.75, 0.5, 0.2):
+        cut = tmp_path / f"cut{frac}.mcap"
+        cut.write_bytes(buf[: int(len(buf) * frac)])
+        back, info = read_trace(cut)
+        assert info["truncated"] is True
+        assert len(back) % 50 == 0 or len(back) == len(tr)
+        _assert_same(tr, back, rows=len(back))
+        seen.add(len(back))
+    assert len(seen) > 1  # different cut points give different prefixes
+    head = tmp_path / "head.mcap"
+    head.write_bytes(buf[:200])
+    with pytest.raises(LogError, match="truncated before its first complete chunk"):
+        read_trace(head)
+
+
+def _one_line(e: pytest.ExceptionInfo) -> str:
+    msg = str(e.value)
+    assert "\n" not in msg
+    return msg
+
+
+def test_not_mcap_missing_and_corrupt(tmp_path):
+    txt = tmp_path / "notes.mcap"
+    txt.write_text("hello, not an mcap file\n")
+    with pytest.raises(LogError) as e:
+        read_trace(txt)
+    assert "is not an MCAP file" in _one_line(e)
+    with pytest.raises(LogError) as e:
+        read_trace(tmp_path / "nothing.mcap")
+    assert "no such log file" in _one_line(e)
+    p = write_trace(tmp_path / "run.mcap", _trace(1.0), {})
+    buf = bytearray(p.read_bytes())
+    # flip bytes inside the first chunk's compressed data
+    pos = 8  # walk the records to the first chunk
+    while buf[pos] != mcaplog.Opcode.CHUNK:
+        pos += 9 + int.from_bytes(buf[pos + 1 : pos + 9], "little")
+    for k in range(200, 240):
+        buf[pos + k] ^= 0x5A
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(buf))
+    with pytest.raises(LogError) as e:
+        read_trace(bad)
+    assert "corrupt" in _one_line(e)
+    assert issubclass(LogError, ValueError)
+
+
+def _foreign(path: Path) -> Path:
+    with open(path, "wb") as f:
+        w = ProtobufWriter(f)
+        for i in range(10):
+            w.write_message("/rosout", Log(message=f"hello {i}", level=Log.INFO), i, i)
+        w.finish()
+    return path
+
+
+def test_foreign_mcap_is_refused(tmp_path):
+    p = _foreign(tmp_path / "foreign.mcap")
+    with pytest.raises(LogError) as e:
+        read_trace(p)
+    msg = _one_line(e)
+    assert "not a rollover-bench log" in msg and "/rosout" in msg
+
+
+def test_default_log_path(tmp_path):
+    p = mcaplog.default_log_path("fishhook", "scsw h2", runs_dir=tmp_path)
+    assert p.parent == tmp_path
+    assert re.fullmatch(r"\d{8}T\d{6}\.\d{3}Z-fishhook-scsw_h2\.mcap", p.name), p.name
+    p.write_bytes(b"")
+    q = mcaplog.default_log_path("fishhook", "scsw h2", runs_dir=tmp_path)
+    assert q != p or not p.exists()
+
+
+def test_bad_input_one_line(tmp_path):
+    with pytest.raises(LogError, match="must end in .mcap"):
+        McapSink(tmp_path / "run.txt", {})
+    with pytest.raises(LogError, match="cannot be stored as JSON"):
+        McapSink(tmp_path / "run.mcap", {"x": object()})
+    sink = McapSink(tmp_path / "run.mcap", {})
+    with pytest.raises(LogError, match="time t is nan"):
+        sink.write_row(["t", "x"], {"t": "s", "x": "m"}, np.array([np.nan, 1.0]))
+    sink.abort("test")
+
+
+def test_rerun_mcap_loader_decodes_poses(tmp_path):
+    # Rerun's own MCAP reader (rerun.chunk.McapReader, the loader behind `rerun file.mcap`)
+    # must see /tf as Transform3D with our frame ids and positions, and survive the
+    # trip into an .rrd that Rerun's RrdReader reads back
+    import rerun.chunk as rc
+
+    tr = _trace(1.0)
+    p = write_trace(tmp_path / "run.mcap", tr, {}, events=EVENTS)
+    store = rc.McapReader(p).stream().collect()
+    rrd = tmp_path / "raw.rrd"
+    store.write_rrd(rrd, application_id="test", recording_id="raw")
+    chunks = rc.RrdReader(rrd).store().stream().filter(content="/tf", is_static=False).to_chunks()
+    rows = {"child": [], "parent": [], "xyz": [], "q": []}
+    for ch in chunks:
+        rb = ch.to_record_batch()
+        rows["child"] += [v[0] for v in rb.column("Transform3D:child_frame").to_pylist()]
+        rows["parent"] += [v[0] for v in rb.column("Transform3D:parent_frame").to_pylist()]
+        rows["xyz"] += [v[0] for v in rb.column("Transform3D:translation").to_pylist()]
+        rows["q"] += [v[0] for v in rb.column("Transform3D:quaternion").to_pylist()]
+    frames = ["chassis"] + [f"wheel_{c}" for c in CORNERS]
+    assert len(rows["child"]) == 5 * len(tr)
+    assert set(rows["parent"]) == {"world"} and set(rows["child"]) == set(frames)
+    child = np.array(rows["child"])
+    xyz, q = np.array(rows["xyz"]), np.array(rows["q"])
+    # Rerun stores transforms as float32: compare at float32 resolution (positions < 100 m)
+    sel = child == "chassis"
+    np.testing.assert_allclose(xyz[sel], np.stack([tr["x"], tr["y"], tr["z"]], 1), atol=1e-4)
+    np.testing.assert_allclose(
+        q[sel], np.stack([tr["qx"], tr["qy"], tr["qz"], tr["qw"]], 1), atol=1e-6
+    )
+    sel = child == "wheel_rr"
+    np.testing.assert_allclose(
+        xyz[sel], np.stack([tr["wheel_px_rr"], tr["wheel_py_rr"], tr["wheel_pz_rr"]], 1), atol=1e-4
+    )
+    summary = store.summary()
+    assert re.search(r"^/events rows=2 static=False .*TextLog:text", summary, re.M)
