@@ -1,0 +1,143 @@
+"""Tests of bench.view: the curated Rerun recording, read back with Rerun's own RrdReader.
+
+Reference row counts come from the logs written here (one row per control step).
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from bench import view
+from bench.mcaplog import write_trace
+from bench.synthetic import synthetic_trace
+from bench.trace import CORNERS
+
+EVENTS = [
+    {"t": 2.0, "kind": "tip_up", "text": "tip-up"},
+    {"t": 2.8, "kind": "rollover", "text": "x"},
+]
+
+
+def _log(tmp_path, controller, roll_gain=1.0, duration_s=3.0, name=None, **kw):
+    tr = synthetic_trace(duration_s=duration_s, roll_gain=roll_gain)
+    return write_trace(
+        tmp_path / (name or f"{controller}.mcap"),
+        tr,
+        {"scenario": "fishhook", "controller": controller},
+        summary={"rolled_over": roll_gain > 0.9},
+        events=EVENTS if roll_gain > 0.9 else EVENTS[:1],
+        **kw,
+    )
+
+
+def _rows(summary: str) -> dict[tuple[str, str], int]:
+    """(entity, first component) -> temporal rows, from Rerun's store summary."""
+    out: dict[tuple[str, str], int] = {}
+    for line in summary.splitlines():
+        m = re.match(
+            r"^(\S+) rows=(\d+) static=(True|False) timelines=\[.*?\] cols=\[(.*)\]$", line
+        )
+        if m and m.group(3) == "False":
+            comps = [c.strip("' ") for c in m.group(4).split(",") if ":" in c]
+            key = (m.group(1), comps[0].split(":")[0] if comps else "")
+            out[key] = out.get(key, 0) + int(m.group(2))
+    return out
+
+
+def _statics(summary: str) -> set[tuple[str, str]]:
+    out = set()
+    for line in summary.splitlines():
+        m = re.match(r"^(\S+) rows=\d+ static=True timelines=\[\] cols=\[(.*)\]$", line)
+        if m:
+            for c in m.group(2).split(","):
+                out.add((m.group(1), c.strip("' ").split(":")[0]))
+    return out
+
+
+def test_save_rrd_read_back(tmp_path, capsys):
+    import rerun.chunk as rc
+
+    logs = [_log(tmp_path, "none"), _log(tmp_path, "h2", 0.5), _log(tmp_path, "proposed", 0.3)]
+    out = tmp_path / "cmp.rrd"
+    assert view.main([str(p) for p in logs] + ["--save", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    reader = rc.RrdReader(out)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) >= 1
+    summary = reader.store().summary()
+    rows, statics = _rows(summary), _statics(summary)
+    n = len(synthetic_trace(duration_s=3.0))
+    assert ("/road", "Boxes3D") in statics
+    for p in ("none", "h2", "proposed"):
+        assert rows[(f"/{p}/vehicle", "Transform3D")] == n
+        for c in CORNERS:
+            assert rows[(f"/{p}/wheel_{c}", "Transform3D")] == n
+            assert (f"/{p}/wheel_{c}/tyre", "Cylinders3D") in statics
+            for sig in ("brake_pressure", "suspension_force", "normal_load"):
+                assert rows[(f"/{p}/plots/{sig}/{c}", "Scalars")] == n
+        for leaf in (
+            "ay",
+            "roll",
+            "yaw_rate",
+            "yaw_rate_ref",
+            "speed",
+            "yaw_moment",
+            "roll_moment",
+            "ltr",
+        ):
+            assert rows[(f"/{p}/plots/{leaf}", "Scalars")] == n
+        assert rows[(f"/{p}/signals/wheel_lift_rl", "Scalars")] == n
+        assert (f"/{p}/vehicle/body", "Boxes3D") in statics
+        assert (f"/{p}/path", "LineStrips3D") in statics
+        assert (f"/{p}/markers", "Points3D") in statics
+        assert (f"/{p}/info", "TextDocument") in statics
+    assert rows[("/none/events", "TextLog")] == 2  # tip-up and rollover
+    assert rows[("/h2/events", "TextLog")] == 1
+
+
+def test_same_controller_twice_gets_own_prefix(tmp_path):
+    a = _log(tmp_path, "none", name="a.mcap")
+    b = _log(tmp_path, "none", 0.5, name="b.mcap")
+    res = view.build_recording([a, b], save=tmp_path / "two.rrd")
+    assert res["prefixes"] == ["none", "none_2"]
+
+
+def test_truncated_log_is_shown_and_said(tmp_path, capsys):
+    import rerun.chunk as rc
+
+    p = _log(tmp_path, "h2", duration_s=3.0, chunk_rows=50)
+    buf = p.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(buf[: len(buf) // 2])
+    out = tmp_path / "cut.rrd"
+    assert view.main([str(cut), "--save", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "truncated" in err
+    rows = _rows(rc.RrdReader(out).store().summary())
+    n = rows[("/h2/vehicle", "Transform3D")]
+    assert 0 < n < len(synthetic_trace(duration_s=3.0)) and n % 50 == 0
+
+
+@pytest.mark.parametrize("kind", ["foreign", "text", "missing"])
+def test_bad_files_one_line_exit_2(tmp_path, capsys, kind):
+    from foxglove_schemas_protobuf.Log_pb2 import Log
+    from mcap_protobuf.writer import Writer
+
+    p = tmp_path / "x.mcap"
+    if kind == "foreign":
+        with open(p, "wb") as f:
+            w = Writer(f)
+            w.write_message("/rosout", Log(message="hi"), 1, 1)
+            w.finish()
+    elif kind == "text":
+        p.write_text("not mcap")
+    assert view.main([str(p), "--save", str(tmp_path / "o.rrd")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bench.view: error: ") and err.count("\n") == 1
+
+
+def test_save_needs_rrd_name(tmp_path, capsys):
+    p = _log(tmp_path, "none", duration_s=0.5)
+    assert view.main([str(p), "--save", str(tmp_path / "out.txt")]) == 2
+    assert ".rrd" in capsys.readouterr().err
