@@ -28,7 +28,14 @@ from pathlib import Path
 from bench.checkpoint import ResultStore, plain
 from bench.config import ConfigError, RunConfig
 from bench.search import Lattice, SearchOutcome
-from bench.sweep import DEFAULT_RUN_FN, drive, load_run_fn, speed_searches, threshold_searches
+from bench.sweep import (
+    DEFAULT_RUN_FN,
+    OneLineParser,
+    drive,
+    load_run_fn,
+    speed_searches,
+    threshold_searches,
+)
 
 BASELINE = Path(__file__).with_name("baseline.json")
 
@@ -225,7 +232,7 @@ def baseline_from(settings: dict, speeds: dict, thresholds: dict, wall: float, r
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="python -m bench.regress",
         description="Recompute the rollover speeds and thresholds of the committed baseline, "
         "print old / new / difference, exit 1 outside tolerance (±1 km/h, ±10 mm).",

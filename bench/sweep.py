@@ -346,14 +346,30 @@ def _check_names(controllers: list[str], scenario: str) -> None:
                 raise ConfigError(f"unknown {what} {n!r}; valid: {', '.join(sorted(reg))}")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr (exit 2), not a usage dump."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _amplitude(text: str) -> float | str:
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number or 'auto', got {text!r}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="python -m bench.sweep",
         description="Rollover speed (lowest entry speed that rolls over) and rollover threshold "
         "(lowest CG height that rolls over, per speed) sweeps, paper Fig. 9 and 10.",
     )
     sub = p.add_subparsers(dest="kind", required=True, metavar="speed|threshold")
-    common = argparse.ArgumentParser(add_help=False)
+    common = OneLineParser(add_help=False)
     g = common.add_argument_group("run settings (as bench.run)")
     g.add_argument("--scenario", default="fishhook", help="manoeuvre name (default fishhook)")
     g.add_argument(
@@ -368,10 +384,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--weights", default="paper", help="design-weight set (default paper)")
     g.add_argument(
         "--amplitude-deg",
-        type=float,
+        type=_amplitude,
         default=None,
-        help="handwheel amplitude, deg (default: scenario's, 221)",
+        help="handwheel amplitude, deg, or 'auto' (6.5 x SIS angle at 0.3 g, at 80 km/h); "
+        "default: the scenario's (fishhook 221)",
     )
+    g.add_argument("--scenario-file", default=None, help="input file of the csv scenario")
     g.add_argument(
         "--direction", choices=("left", "right"), default="left", help="first steer sense"
     )
@@ -429,9 +447,9 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def base_config(args: argparse.Namespace) -> RunConfig:
+def base_config(args: argparse.Namespace, **override: object) -> RunConfig:
     """The RunConfig every run of the sweep starts from (the swept field is then replaced)."""
-    return RunConfig(
+    cfg = RunConfig(
         scenario=args.scenario,
         speed_kmh=80.0,
         cg_height_m=getattr(args, "cg_height_m", None),
@@ -442,7 +460,9 @@ def base_config(args: argparse.Namespace) -> RunConfig:
         weights=args.weights,
         control_hz=args.control_hz,
         duration_s=args.duration_s,
+        scenario_file=args.scenario_file,
     )
+    return cfg.replace(**override) if override else cfg
 
 
 def run_sweep(args: argparse.Namespace) -> dict:
@@ -455,8 +475,12 @@ def run_sweep(args: argparse.Namespace) -> dict:
     if args.probes < 1:
         raise ConfigError(f"--probes must be >= 1, got {args.probes}")
     _check_names(controllers, args.scenario)
-    base = base_config(args)
     run_fn = load_run_fn(args.run_fn)
+    if args.amplitude_deg == "auto":
+        from bench.runner import auto_amplitude_deg
+
+        args.amplitude_deg = float(auto_amplitude_deg(base_config(args, amplitude_deg=None)))
+    base = base_config(args)
     if args.kind == "speed":
         lo, hi, step = parse_range(args.speed, "--speed")
         lattice = Lattice(lo, hi, step or args.step, args.resolution)
