@@ -1,0 +1,178 @@
+"""Benchmark of controlled runs: ``python -m bench.perf_closed`` (issue 4, item 6).
+
+For each controller (default none, h2, proposed): the wall time of a 10 s
+fixed-timing fishhook at 80 km/h (median of ``repeats`` runs of
+:func:`bench.loop.simulate`, plant and controller built outside the timing),
+its real-time factor, its ratio to the uncontrolled run, and the cost of one
+control-rate callback (controller -> distributor -> ABS -> Commands) timed on
+the measurements of a real run. Bare MuJoCo stepping of the same model
+(``mujoco.mj_step``, same number of physics steps) gives the floor.
+
+Meant to be merged into ``bench.perf`` (engineer B's) by the coordinator;
+:func:`closed_loop_benchmark` is the entry point.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+from bench.config import RunConfig
+
+__all__ = ["bare_step_time", "callback_cost", "closed_loop_benchmark", "main"]
+
+
+def _timed_run(config: RunConfig) -> tuple[float, object, object]:
+    from bench.loop import simulate
+    from bench.runner import build
+
+    _, _, plant, scenario, _, callback, control_dt = build(config)
+    t0 = time.perf_counter()
+    trace = simulate(
+        plant, scenario, callback=callback, control_dt=control_dt, duration=config.duration_s
+    )
+    return time.perf_counter() - t0, trace, plant
+
+
+def bare_step_time(plant, steps: int) -> float:
+    """Wall time of ``steps`` bare ``mujoco.mj_step`` calls on the plant's model, s."""
+    import mujoco
+
+    model = getattr(plant, "model", None)
+    data = getattr(plant, "data", None)
+    if model is None or data is None:
+        return float("nan")
+    d = mujoco.MjData(model)
+    d.qpos[:] = data.qpos
+    d.qvel[:] = data.qvel
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, d)
+    return time.perf_counter() - t0
+
+
+def callback_cost(config: RunConfig, trace, calls: int = 2000) -> float:
+    """Mean wall time of one control callback on measurements taken from ``trace``, s."""
+    import numpy as np
+
+    from bench.runner import build
+    from controllers.interface import Measurement
+
+    _, _, _, _, _, callback, _ = build(config)
+    if callback is None:
+        return 0.0
+    n = len(trace)
+    idx = np.linspace(0, n - 1, min(n, 200)).astype(int)
+
+    def corners(name):
+        return np.stack([trace[f"{name}_{c}"] for c in ("fl", "fr", "rl", "rr")], axis=1)
+
+    ws, sr, fz = corners("wheel_speed"), corners("slip_ratio"), corners("normal_load")
+    ms = [
+        Measurement(
+            float(trace["t"][i]),
+            float(trace["vx"][i]),
+            float(trace["vy"][i]),
+            float(trace["yaw_rate"][i]),
+            float(trace["roll"][i]),
+            float(trace["roll_rate"][i]),
+            float(trace["ay"][i]),
+            float(trace["steer"][i]),
+            ws[i].copy(),
+            sr[i].copy(),
+            fz[i].copy(),
+        )
+        for i in idx
+    ]
+    k = len(ms)
+    t0 = time.perf_counter()
+    for j in range(calls):
+        callback(ms[j % k])
+    return (time.perf_counter() - t0) / calls
+
+
+def closed_loop_benchmark(
+    controllers: tuple[str, ...] = ("none", "h2", "proposed"),
+    repeats: int = 5,
+    duration_s: float = 10.0,
+    control_hz: float = 100.0,
+) -> dict:
+    """Wall time, real-time factor and callback cost of the 10 s fishhook per controller.
+
+    Returns
+    -------
+    dict
+        ``{"duration_s", "control_hz", "bare_mj_step_s", "runs": {ctrl: {...}}}``
+        with per controller ``wall_s`` (median), ``wall_runs_s``,
+        ``real_time_factor``, ``ratio_to_none``, ``ratio_to_bare_step``,
+        ``callback_us`` (one control call) and ``rolled_over``.
+    """
+    out: dict = {"duration_s": duration_s, "control_hz": control_hz, "runs": {}}
+    bare = None
+    for ctrl in controllers:
+        cfg = RunConfig(
+            scenario="fishhook", controller=ctrl, duration_s=duration_s, control_hz=control_hz
+        )
+        walls, trace, plant = [], None, None
+        _timed_run(cfg)  # warm-up (design cache, imports)
+        for _ in range(repeats):
+            w, trace, plant = _timed_run(cfg)
+            walls.append(w)
+        if bare is None:
+            steps = round(float(trace["t"][-1] - trace["t"][0]) / plant.physics_dt)
+            bare = statistics.median(bare_step_time(plant, steps) for _ in range(repeats))
+            out["bare_mj_step_s"] = bare
+            out["physics_steps"] = steps
+        from bench.metrics import metrics
+
+        wall = statistics.median(walls)
+        out["runs"][ctrl] = {
+            "wall_s": wall,
+            "wall_runs_s": walls,
+            "real_time_factor": float(trace["t"][-1]) / wall,
+            "ratio_to_bare_step": wall / bare if bare else float("nan"),
+            "callback_us": callback_cost(cfg, trace) * 1e6,
+            "rolled_over": bool(
+                metrics(trace, cg_height_m=plant.cg_height_m, track_m=1.5).get("rolled_over")
+            ),
+        }
+    base = out["runs"].get("none", {}).get("wall_s")
+    for r in out["runs"].values():
+        r["ratio_to_none"] = r["wall_s"] / base if base else float("nan")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m bench.perf_closed", description=__doc__.split("\n")[0]
+    )
+    p.add_argument("--ctrl", default="none,h2,proposed", help="controllers, comma-separated")
+    p.add_argument("--repeats", type=int, default=5, help="timed runs per controller (median)")
+    p.add_argument("--duration-s", type=float, default=10.0, help="run length, s")
+    p.add_argument("--control-hz", type=float, default=100.0, help="control rate, Hz")
+    p.add_argument("--json", action="store_true", help="print the numbers as JSON")
+    a = p.parse_args(argv)
+    res = closed_loop_benchmark(tuple(a.ctrl.split(",")), a.repeats, a.duration_s, a.control_hz)
+    if a.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    print(
+        f"10 s fishhook at 80 km/h, control {a.control_hz:g} Hz; bare mj_step for the same "
+        f"{res['physics_steps']} steps: {res['bare_mj_step_s'] * 1e3:.1f} ms"
+    )
+    print(
+        f"{'controller':12s} {'wall ms':>8s} {'x real time':>11s} {'/ none':>7s} {'/ bare':>7s} {'call us':>8s}"
+    )
+    for c, r in res["runs"].items():
+        print(
+            f"{c:12s} {r['wall_s'] * 1e3:8.1f} {r['real_time_factor']:11.1f} "
+            f"{r['ratio_to_none']:7.3f} {r['ratio_to_bare_step']:7.2f} {r['callback_us']:8.1f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

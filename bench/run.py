@@ -1,0 +1,368 @@
+"""``python -m bench.run SCENARIO --ctrl NAME[,NAME...]``: closed-loop runs from the shell.
+
+Runs the scenario once per controller with the paper's defaults (80 km/h,
+221 deg, mu 1.1, the ``paper`` parameter set; SPEC §5), prints a summary (side
+by side for several controllers) or, with ``--json``, a list of one object per
+run. Every run writes an MCAP log (``runs/<UTC time>-<scenario>-<ctrl>.mcap``)
+unless ``--no-log``.
+
+Exit status: 0 when the runs complete (whatever the vehicle did), 2 for a
+usage error (one line on stderr), 1 for a simulation failure (its reason on
+stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from bench.config import ConfigError, RunConfig
+
+EXIT_OK, EXIT_SIM, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit 2, no usage dump)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's hook
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _number(name: str):
+    def conv(s: str) -> float:
+        try:
+            v = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {s!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, got {s!r}")
+        return v
+
+    return conv
+
+
+def _amplitude(s: str):
+    if s.strip().lower() == "auto":
+        return "auto"
+    return _number("--amplitude-deg")(s)
+
+
+def parser() -> argparse.ArgumentParser:
+    import scenarios
+    from controllers.runtime import REGISTRY as CONTROLLERS
+    from models.params import available
+
+    d = RunConfig()
+    scen = ", ".join(scenarios.names())
+    ctrls = "; ".join(f"{n}: {i.description}" for n, i in CONTROLLERS.items())
+    p = _Parser(
+        prog="python -m bench.run",
+        description=(
+            "Run a manoeuvre on the MuJoCo SUV with one or more rollover-prevention "
+            "controllers (Yim & Park 2011) and print what happened."
+        ),
+        epilog=(
+            "Exit status: 0 runs completed (whatever the vehicle did); 1 a simulation failed; "
+            "2 usage error. Example: python -m bench.run fishhook --ctrl none,h2,proposed"
+        ),
+    )
+    p.add_argument("scenario", metavar="SCENARIO", help=f"manoeuvre: {scen}")
+    p.add_argument(
+        "--ctrl",
+        default="proposed",
+        metavar="NAME[,NAME...]",
+        help=f"controller(s), comma-separated (default: proposed). {ctrls}",
+    )
+    p.add_argument(
+        "--speed-kmh",
+        type=_number("--speed-kmh"),
+        default=d.speed_kmh,
+        help=f"entry speed, km/h (default {d.speed_kmh:g})",
+    )
+    p.add_argument(
+        "--cg-height-m",
+        type=_number("--cg-height-m"),
+        default=None,
+        help="sprung-mass CG height above the road, m (default: the model's calibrated height)",
+    )
+    p.add_argument(
+        "--mu",
+        type=_number("--mu"),
+        default=d.mu,
+        help=f"road friction coefficient (default {d.mu:g})",
+    )
+    p.add_argument(
+        "--amplitude-deg",
+        type=_amplitude,
+        default=None,
+        metavar="DEG|auto",
+        help=(
+            "handwheel amplitude, deg (default: the scenario's; fishhook 221); 'auto': 6.5 x the "
+            "handwheel angle at 0.3 g from a slowly-increasing-steer test on this plant first"
+        ),
+    )
+    p.add_argument(
+        "--direction",
+        choices=("left", "right"),
+        default=d.direction,
+        help="sense of the first steer (default left)",
+    )
+    p.add_argument(
+        "--control-hz",
+        type=_number("--control-hz"),
+        default=d.control_hz,
+        help=f"controller rate, Hz; must divide the physics rate (default {d.control_hz:g})",
+    )
+    p.add_argument(
+        "--params",
+        default=d.params,
+        help=f"vehicle parameter set name or .toml path (default {d.params}; sets: "
+        f"{', '.join(available('vehicle'))})",
+    )
+    p.add_argument(
+        "--weights",
+        default=d.weights,
+        help=f"design-weight set name or .toml path (default {d.weights})",
+    )
+    p.add_argument(
+        "--duration-s",
+        type=_number("--duration-s"),
+        default=None,
+        help="run length, s (default: the scenario's own)",
+    )
+    p.add_argument(
+        "--payload-kg",
+        type=_number("--payload-kg"),
+        default=d.payload_kg,
+        help="extra mass at the CG, kg (default 0)",
+    )
+    p.add_argument(
+        "--file",
+        dest="scenario_file",
+        default=None,
+        metavar="CSV",
+        help="handwheel profile for the csv scenario: rows of time s, angle deg",
+    )
+    log = p.add_mutually_exclusive_group()
+    log.add_argument(
+        "--log",
+        default=None,
+        metavar="PATH",
+        help=(
+            "MCAP log file (default runs/<UTC time>-<scenario>-<ctrl>.mcap); with several "
+            "controllers a directory (ends in '/' or exists) or a prefix (PATH-<ctrl>.mcap)"
+        ),
+    )
+    log.add_argument("--no-log", action="store_true", help="write no MCAP log")
+    p.add_argument(
+        "--view",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="OUT.rrd",
+        help=(
+            "after the runs, build a Rerun recording of their logs (bench.view): save it to "
+            "OUT.rrd if given, else open the viewer"
+        ),
+    )
+    p.add_argument("--json", action="store_true", help="print a JSON list, one object per run")
+    return p
+
+
+def _controllers(spec: str) -> list[str]:
+    from controllers.runtime import REGISTRY
+
+    names = [s.strip() for s in spec.split(",") if s.strip()]
+    if not names:
+        raise ConfigError("--ctrl needs at least one controller name")
+    for n in names:
+        if n not in REGISTRY:
+            raise ConfigError(f"unknown controller {n!r} (choose from: {', '.join(REGISTRY)})")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"--ctrl names a controller twice: {spec}")
+    return names
+
+
+def log_paths(log: str | None, no_log: bool, scenario: str, ctrls: list[str]) -> list[Path | None]:
+    """Where each run's log goes: None (``--no-log``), the default name, a file, a folder or a prefix."""
+    from bench.mcaplog import default_log_path
+
+    if no_log:
+        return [None] * len(ctrls)
+    if log is None:
+        return [default_log_path(scenario, c) for c in ctrls]
+    p = Path(log)
+    if len(ctrls) == 1 and not (log.endswith(("/", "\\")) or p.is_dir()):
+        return [p if p.suffix == ".mcap" else p.with_name(p.name + ".mcap")]
+    if log.endswith(("/", "\\")) or p.is_dir():
+        return [default_log_path(scenario, c, runs_dir=p) for c in ctrls]
+    stem = p.name[:-5] if p.name.endswith(".mcap") else p.name
+    return [p.with_name(f"{stem}-{c}.mcap") for c in ctrls]
+
+
+def record(res) -> dict:
+    """The JSON object of one run (``--json``)."""
+    c, m = res.config, res.metrics
+
+    def num(key):
+        v = m.get(key)
+        if isinstance(v, bool) or v is None:
+            return v
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            return None
+        return v if math.isfinite(v) else None
+
+    out = {
+        "controller": c.controller,
+        "scenario": c.scenario,
+        "speed_kmh": c.speed_kmh,
+        "cg_height_m": c.cg_height_m,
+        "mu": c.mu,
+        "amplitude_deg": c.amplitude_deg,
+        "direction": c.direction,
+        "control_hz": c.control_hz,
+        "params": c.params,
+        "rolled_over": bool(m.get("rolled_over", False)),
+        "tip_up": bool(m.get("tip_up", False)),
+        "log": res.log,
+        "wall_time_s": res.wall_time_s,
+    }
+    for k, v in m.items():
+        if k in out:
+            continue
+        out[k] = v if isinstance(v, bool | str) or v is None else num(k)
+    return out
+
+
+def _fmt(v, fmt: str) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if not math.isfinite(v):
+        return "-"
+    return format(v, fmt)
+
+
+def _event(hit, t) -> str:
+    if not hit:
+        return "no"
+    return f"yes @ {_fmt(t, '.2f')} s" if t is not None else "yes"
+
+
+ROWS = (
+    ("rolled over", lambda m: _event(m.get("rolled_over"), m.get("rollover_time_s"))),
+    ("tip-up", lambda m: _event(m.get("tip_up"), m.get("tip_up_time_s"))),
+    ("peak roll, deg", lambda m: _fmt(m.get("peak_roll_deg"), ".1f")),
+    ("peak a_y, m/s^2", lambda m: _fmt(m.get("peak_ay_mps2"), ".2f")),
+    ("peak LTR", lambda m: _fmt(m.get("peak_ltr"), ".2f")),
+    ("final speed, km/h", lambda m: _fmt(m.get("final_speed_kmh"), ".1f")),
+    ("peak M_yaw, N m", lambda m: _fmt(m.get("peak_yaw_moment_nm"), ".0f")),
+    ("peak M_roll, N m", lambda m: _fmt(m.get("peak_roll_moment_nm"), ".0f")),
+    ("int |M_yaw| dt, kN m s", lambda m: _fmt(m.get("yaw_moment_integral_knms"), ".2f")),
+    ("int |M_roll| dt, kN m s", lambda m: _fmt(m.get("roll_moment_integral_knms"), ".2f")),
+    ("RMS r_d - r, deg/s", lambda m: _fmt(m.get("rms_yaw_rate_error_dps"), ".2f")),
+    ("peak brake, MPa", lambda m: _fmt(m.get("peak_brake_pressure_mpa"), ".2f")),
+)
+
+
+def summary_table(results) -> str:
+    """Side-by-side text summary: one column per run."""
+    head = [r.config.controller for r in results]
+    rows = [(label, [f(r.metrics) for r in results]) for label, f in ROWS]
+    rows.append(("wall time, s", [_fmt(r.wall_time_s, ".2f") for r in results]))
+    w0 = max(len(label) for label, _ in rows)
+    widths = [max(len(h), *(len(v[i]) for _, v in rows)) for i, h in enumerate(head)]
+    lines = [" " * w0 + "  " + "  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True))]
+    for label, vals in rows:
+        lines.append(
+            label.ljust(w0)
+            + "  "
+            + "  ".join(v.rjust(w) for v, w in zip(vals, widths, strict=True))
+        )
+    logs = [r.log for r in results if r.log]
+    if logs:
+        lines.append("logs: " + "  ".join(logs))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from bench.loop import SimulationError
+    from bench.runner import auto_amplitude_deg, run
+
+    p = parser()
+    a = p.parse_args(argv)
+    prog = p.prog
+    try:
+        ctrls = _controllers(a.ctrl)
+        base = RunConfig(
+            scenario=a.scenario,
+            controller=ctrls[0],
+            speed_kmh=a.speed_kmh,
+            cg_height_m=a.cg_height_m,
+            mu=a.mu,
+            amplitude_deg=None if a.amplitude_deg == "auto" else a.amplitude_deg,
+            direction=a.direction,
+            params=a.params,
+            weights=a.weights,
+            control_hz=a.control_hz,
+            duration_s=a.duration_s,
+            payload_kg=a.payload_kg,
+            scenario_file=a.scenario_file,
+        )
+        import scenarios
+
+        if base.scenario not in scenarios.REGISTRY:
+            raise ConfigError(
+                f"unknown scenario {base.scenario!r} (choose from: {', '.join(scenarios.REGISTRY)})"
+            )
+        if a.amplitude_deg == "auto":
+            amp = auto_amplitude_deg(base)
+            if not a.json:
+                print(f"amplitude from SIS: {amp:.1f} deg (6.5 x the handwheel angle at 0.3 g)")
+            base = base.replace(amplitude_deg=round(amp, 6))
+        paths = log_paths(a.log, a.no_log, base.scenario, ctrls)
+        results = []
+        for ctrl, path in zip(ctrls, paths, strict=True):
+            results.append(run(base.replace(controller=ctrl), log=path))
+    except SimulationError as e:
+        print(f"{prog}: simulation failed: {_first_line(e)}", file=sys.stderr)
+        return EXIT_SIM
+    except ValueError as e:  # ConfigError, ParamError, ScenarioError, LogError...
+        print(f"{prog}: error: {_first_line(e)}", file=sys.stderr)
+        return EXIT_USAGE
+    if a.json:
+        print(json.dumps([record(r) for r in results], indent=2))
+    else:
+        print(summary_table(results))
+    if a.view is not None:
+        logs = [r.log for r in results if r.log]
+        if not logs:
+            print(f"{prog}: error: --view needs the runs' logs (drop --no-log)", file=sys.stderr)
+            return EXIT_USAGE
+        from bench.view import build_recording
+
+        try:
+            build_recording(logs, save=a.view or None, spawn=not a.view)
+        except ValueError as e:
+            print(f"{prog}: error: {_first_line(e)}", file=sys.stderr)
+            return EXIT_USAGE
+    return EXIT_OK
+
+
+def _first_line(e: Exception) -> str:
+    s = str(e).strip()
+    return s.splitlines()[0] if s else type(e).__name__
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,313 @@
+"""One closed-loop run: ``run(RunConfig) -> RunResult``.
+
+Builds the plant, the scenario and the controller callback
+(:class:`controllers.runtime.ClosedLoop`: controller -> distributor -> ABS ->
+Commands), runs :func:`bench.loop.simulate` (streaming to an MCAP log if one is
+asked for), computes the metrics and returns a :class:`bench.config.RunResult`.
+
+:func:`run` is a plain module-level function of a frozen config, so sweeps can
+call it in a process pool. Errors: :class:`bench.config.ConfigError` for a bad
+setting (unknown name, value out of range, a control rate that does not divide
+the physics rate, a broken CSV file), :class:`bench.loop.SimulationError` for a
+run that fails.
+
+Besides :func:`bench.metrics.metrics`, a run's metrics hold the controller's
+effort and tracking (:func:`control_metrics`): peak and integrated ``|M_yaw|``,
+``|M_roll|``, peak brake pressure and suspension force, the RMS yaw-rate error
+``r_d - r`` and the speed lost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.config import ConfigError, RunConfig, RunResult
+
+__all__ = [
+    "ABS_ENABLED",
+    "auto_amplitude_deg",
+    "build",
+    "control_metrics",
+    "events_of",
+    "run",
+]
+
+ABS_ENABLED = True
+"""The paper runs with ABS on (SPEC §3)."""
+
+
+def _config_error(exc: Exception) -> ConfigError:
+    msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return ConfigError(msg)
+
+
+def _scenario(config: RunConfig, amplitude_deg: float | None = None):
+    import scenarios
+
+    opts: dict[str, object] = {"direction": config.direction, "duration_s": config.duration_s}
+    amp = config.amplitude_deg if amplitude_deg is None else amplitude_deg
+    if amp is not None:
+        opts["amplitude_deg"] = amp
+    if config.scenario_file is not None:
+        opts["path"] = config.scenario_file
+    try:
+        return scenarios.make(config.scenario, **opts)
+    except ValueError as e:
+        raise _config_error(e) from None
+
+
+def _plant(config: RunConfig, vehicle):
+    from bench.plant import Plant
+
+    try:
+        return Plant(
+            vehicle,
+            cg_height_m=config.cg_height_m,
+            mu=config.mu,
+            speed_kmh=config.speed_kmh,
+            payload_kg=config.payload_kg,
+        )
+    except ValueError as e:
+        raise _config_error(e) from None
+
+
+def _control_dt(config: RunConfig, physics_dt: float) -> float:
+    control_dt = 1.0 / config.control_hz
+    n = control_dt / physics_dt
+    if abs(n - round(n)) > 1e-8 * max(1.0, n) or round(n) < 1:
+        raise ConfigError(
+            f"control_hz = {config.control_hz:g} does not divide the physics rate "
+            f"{1.0 / physics_dt:g} Hz (the control step must be a whole number of physics steps)"
+        )
+    return round(n) * physics_dt
+
+
+def build(config: RunConfig):
+    """The pieces of a run: ``(vehicle, weights, plant, scenario, controller, callback, control_dt)``.
+
+    ``callback`` is None for ``none`` (no actuator is used, so the loop need
+    not call anything); otherwise a :class:`controllers.runtime.ClosedLoop`.
+    """
+    from controllers.abs import ABS
+    from controllers.distributor import Distributor
+    from controllers.runtime import ClosedLoop, make
+    from models.params import load_vehicle, load_weights
+
+    if not isinstance(config, RunConfig):
+        raise ConfigError(f"run() needs a RunConfig, got {type(config).__name__}")
+    try:
+        vehicle = load_vehicle(config.params)
+        weights = load_weights(config.weights)
+    except ValueError as e:
+        raise _config_error(e) from None
+    scenario = _scenario(config)
+    try:
+        from controllers.runtime import REGISTRY
+
+        if config.controller not in REGISTRY:
+            make(config.controller, vehicle, weights, 0.01)  # raises the listing error
+    except ValueError as e:
+        raise _config_error(e) from None
+    plant = _plant(config, vehicle)
+    control_dt = _control_dt(config, plant.physics_dt)
+    try:
+        controller = make(config.controller, vehicle, weights, control_dt)
+    except ValueError as e:
+        raise _config_error(e) from None
+    if config.controller == "none":
+        callback = None
+    else:
+        distributor = Distributor.for_vehicle(vehicle, getattr(plant, "limits", plant))
+        abs_ = ABS(control_dt, vehicle.brake_tau) if ABS_ENABLED else None
+        callback = ClosedLoop(controller, distributor, abs_)
+    return vehicle, weights, plant, scenario, controller, callback, control_dt
+
+
+def control_metrics(trace, end_time_s: float | None = None) -> dict:
+    """Controller effort and tracking of a run, beside :func:`bench.metrics.metrics`.
+
+    Over the driven part of the run (``t <= end_time_s``, e.g. the rollover
+    time; None: all of it):
+
+    - ``yaw_moment_integral_knms``, ``roll_moment_integral_knms``: time
+      integrals of ``|M_yaw|``, ``|M_roll|`` demanded, kN m s;
+    - ``rms_yaw_rate_error_dps``: RMS of ``r_d - r``, deg/s (None without a reference);
+    - ``speed_loss_kmh``: entry minus last speed of that part, km/h.
+    """
+    t = trace["t"]
+    keep = np.ones(len(t), bool) if end_time_s is None else t <= end_time_s
+    t = t[keep]
+    dt = np.diff(t, prepend=t[0]) if len(t) else t
+
+    def col(name):
+        return trace[name][keep] if name in trace else np.full(len(t), np.nan)
+
+    def integral(x):
+        return float(np.nansum(np.abs(x) * dt)) / 1e3
+
+    err = col("yaw_rate_ref") - col("yaw_rate")
+    ok = np.isfinite(err)
+    speed = col("speed") if "speed" in trace else col("vx")
+    return {
+        "yaw_moment_integral_knms": integral(col("yaw_moment_cmd")),
+        "roll_moment_integral_knms": integral(col("roll_moment_cmd")),
+        "rms_yaw_rate_error_dps": (
+            math.degrees(float(np.sqrt(np.mean(err[ok] ** 2)))) if ok.any() else None
+        ),
+        "speed_loss_kmh": float((speed[0] - speed[-1]) * 3.6) if len(speed) else None,
+    }
+
+
+def events_of(metrics: dict) -> list[dict]:
+    """Tip-up / rollover events for the log, from the metrics' ``tip_up_time_s``, ``rollover_time_s``."""
+    events = []
+    for kind, what in (
+        ("tip_up", "tip-up (NHTSA: two wheels of one side >= 50.8 mm)"),
+        ("rollover", "rollover (onset of unstable roll)"),
+    ):
+        t = metrics.get(f"{kind}_time_s")
+        if isinstance(t, int | float) and math.isfinite(t):
+            events.append({"t": float(t), "kind": kind, "text": f"{what} at t = {t:.3f} s"})
+    return events
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return {f.name: _jsonable(getattr(x, f.name)) for f in dataclasses.fields(x) if f.init}
+    if isinstance(x, int | float | str | bool) or x is None:
+        return x
+    return repr(x)
+
+
+def _meta(config, vehicle, weights, plant, scenario, controller, control_dt, meta_extra):
+    meta = {
+        "scenario": config.scenario,
+        "controller": config.controller,
+        "config": config.as_dict(),
+        "scenario_params": _jsonable(scenario),
+        "vehicle": _jsonable(vehicle),
+        "weights": _jsonable(weights),
+        "cg_height_m": float(plant.cg_height_m),
+        "physics_dt": float(plant.physics_dt),
+        "control_dt": float(control_dt),
+        "abs": ABS_ENABLED,
+    }
+    design = getattr(controller, "design", None)
+    if design is not None:
+        meta["gain"] = np.asarray(design.K).tolist()
+        meta["gain_layout"] = "rows M_yaw, M_roll; cols vy, r, phi_dot, phi, r_d; u = -K x (SI)"
+        meta["design"] = {
+            k: _jsonable(getattr(design, k))
+            for k in ("name", "lmi_bound", "true_cost", "h2_cost", "solve_time_s", "speed_kmh")
+            if hasattr(design, k)
+        }
+        try:
+            from controllers.design import cost_table
+
+            meta["cost_table"] = _jsonable(cost_table(vehicle, weights))
+        except Exception as e:  # noqa: BLE001 - the log records why the table is missing
+            meta["cost_table"] = f"unavailable: {type(e).__name__}: {e}"
+    meta.update(_jsonable(dict(meta_extra or {})))
+    return meta
+
+
+def run(
+    config: RunConfig,
+    *,
+    log: str | Path | None = None,
+    meta_extra: dict | None = None,
+) -> RunResult:
+    """Run one closed-loop simulation.
+
+    Parameters
+    ----------
+    config : RunConfig
+        What to run (scenario, controller, speed, CG height, mu, ...).
+    log : str or Path, optional
+        MCAP file to stream the run to (None: no log).
+    meta_extra : dict, optional
+        More JSON-able facts for the log's metadata record.
+
+    Returns
+    -------
+    RunResult
+        Config, metrics (:func:`bench.metrics.metrics` + :func:`control_metrics`),
+        the log's path, the wall time.
+
+    Raises
+    ------
+    ConfigError
+        A bad setting.
+    bench.loop.SimulationError
+        The simulation failed (MuJoCo warning, non-finite state, ...).
+    """
+    from bench.loop import simulate
+    from bench.metrics import metrics as run_metrics
+
+    t0 = time.perf_counter()
+    vehicle, weights, plant, scenario, controller, callback, control_dt = build(config)
+    sink = None
+    if log is not None:
+        from bench.mcaplog import LogError, McapSink
+
+        meta = _meta(config, vehicle, weights, plant, scenario, controller, control_dt, meta_extra)
+        try:
+            sink = McapSink(log, meta)
+        except LogError as e:
+            raise _config_error(e) from None
+    try:
+        trace = simulate(
+            plant,
+            scenario,
+            callback=callback,
+            control_dt=control_dt,
+            duration=config.duration_s,
+            sink=sink,
+            meta={"controller": config.controller, "abs": ABS_ENABLED and callback is not None},
+        )
+        m = dict(run_metrics(trace, cg_height_m=plant.cg_height_m, track_m=vehicle.track))
+        m.update(control_metrics(trace, m.get("rollover_time_s")))
+    except BaseException as e:
+        if sink is not None:
+            sink.abort(f"{type(e).__name__}: {e}")
+        raise
+    path = None
+    if sink is not None:
+        summary = _jsonable(m)
+        attachments = {
+            "model.xml": plant.mjcf_xml(),
+            "summary.json": json.dumps(summary, indent=2, allow_nan=True),
+        }
+        path = str(sink.close(summary=summary, events=events_of(m), attachments=attachments))
+    return RunResult(config, m, log=path, wall_time_s=time.perf_counter() - t0)
+
+
+def auto_amplitude_deg(config: RunConfig) -> float:
+    """Fishhook amplitude from a slowly-increasing-steer test on this config's plant, deg.
+
+    6.5 x the handwheel angle at 0.3 g (NHTSA, SPEC §5), SIS at the config's
+    speed, CG height, mu and parameter set; see :mod:`bench.sis`.
+    """
+    from bench import sis
+    from models.params import load_vehicle
+
+    try:
+        vehicle = load_vehicle(config.params)
+    except ValueError as e:
+        raise _config_error(e) from None
+    plant = _plant(config, vehicle)
+    return float(sis.fishhook_amplitude_deg(plant))
