@@ -1,0 +1,134 @@
+"""The fixed-rate run loop: scenario steer + optional controller callback on a plant.
+
+Every control step (``control_dt`` = n x the physics timestep, checked as in
+dm_control)::
+
+    meas = plant.measure()
+    plant.set_handwheel(prog(t, meas))          # the scenario's steer program
+    plant.apply(callback(meas) or Commands.zero())
+    plant.fill_row(row); sink.write_row(...)    # the trace row of time t
+    plant.step(n)                               # tyre forces every physics step
+
+MuJoCo warnings and non-finite state raise :class:`SimulationError` naming them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Protocol
+
+from bench.plant import Plant, SimulationError
+from bench.trace import SIGNALS, Trace, TraceBuilder
+from controllers.interface import Commands, Measurement
+
+__all__ = ["LoopError", "SimulationError", "simulate", "control_substeps"]
+
+
+class LoopError(ValueError):
+    """The loop's settings are inconsistent (e.g. control_dt not a multiple of the timestep)."""
+
+
+class Scenario(Protocol):
+    @property
+    def duration(self) -> float: ...
+
+    def steer_program(self) -> Callable[[float, Measurement], float]: ...
+
+
+def control_substeps(control_dt: float, physics_dt: float) -> int:
+    """Physics steps per control step; ``control_dt`` must be a multiple of ``physics_dt`` within 1e-8 s."""
+    if not (isinstance(control_dt, int | float) and math.isfinite(control_dt) and control_dt > 0):
+        raise LoopError(f"control_dt must be a positive finite number, got {control_dt!r}")
+    n = round(control_dt / physics_dt)
+    if n < 1 or abs(n * physics_dt - control_dt) > 1e-8:
+        raise LoopError(
+            f"control_dt = {control_dt} s is not an integer multiple of the physics "
+            f"timestep {physics_dt} s"
+        )
+    return n
+
+
+def simulate(
+    plant: Plant,
+    scenario: Scenario,
+    *,
+    callback: Callable[[Measurement], Commands] | None = None,
+    control_dt: float = 0.01,
+    duration: float | None = None,
+    sink=None,
+    meta: dict | None = None,
+) -> Trace:
+    """Run ``scenario`` on ``plant`` at a fixed control rate and return its trace.
+
+    Parameters
+    ----------
+    plant : bench.plant.Plant
+        A freshly built plant (at the entry speed, t = 0).
+    scenario : object
+        Has ``duration`` (s) and ``steer_program()`` returning a fresh
+        ``prog(t, meas) -> handwheel angle`` (rad).
+    callback : callable or None
+        ``callback(meas) -> Commands`` at control rate; None: no control (zero commands).
+    control_dt : float
+        Control period, s: an integer multiple of ``plant.physics_dt``.
+    duration : float or None
+        Run length, s (None: ``scenario.duration``).
+    sink : object or None
+        Gets ``write_row(names, units, row)`` once per control step after the row is filled.
+    meta : dict or None
+        Extra facts for the trace's meta (scenario, controller names, ...).
+
+    Returns
+    -------
+    Trace
+        One row per control step from t = 0 to the end (inclusive), the
+        :data:`bench.trace.SIGNALS` columns; meta holds cg_height_m, track_m,
+        mu, speed_kmh, physics_dt, control_dt, params and the roll-centre height.
+    """
+    n_sub = control_substeps(control_dt, plant.physics_dt)
+    if duration is None:
+        duration = scenario.duration
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration >= 0):
+        raise LoopError(f"duration must be a finite number >= 0 s, got {duration!r}")
+    n_ctrl = int(math.floor(duration / control_dt + 1e-9))
+    prog = scenario.steer_program()
+    builder = TraceBuilder([(n, u) for n, u, _ in SIGNALS], n_ctrl + 1)
+    names, units = builder.names, builder.units
+    zero = Commands.zero()
+    measure, set_hw, apply, fill, step = (
+        plant.measure,
+        plant.set_handwheel,
+        plant.apply,
+        plant.fill_row,
+        plant.step,
+    )
+    write = sink.write_row if sink is not None else None
+    for k in range(n_ctrl + 1):
+        meas = measure()
+        set_hw(prog(meas.t, meas))
+        apply(callback(meas) if callback is not None else zero)
+        row = builder.row()
+        fill(row)
+        if write is not None:
+            write(names, units, row)
+        if k < n_ctrl:
+            step(n_sub)
+    v = plant.vehicle
+    info = {
+        "params": v.name,
+        "cg_height_m": plant.cg_height_m,
+        "roll_centre_height_m": plant.roll_centre_height_m,
+        "hs_m": plant.hs_m,
+        "track_m": v.track,
+        "wheel_radius_m": v.wheel_radius,
+        "steering_ratio": v.steering_ratio,
+        "mu": plant.mu,
+        "speed_kmh": plant.speed_kmh,
+        "payload_kg": plant.payload_kg,
+        "physics_dt": plant.physics_dt,
+        "control_dt": control_dt,
+        "scenario": getattr(scenario, "name", type(scenario).__name__),
+    }
+    info.update(meta or {})
+    return builder.build(info)

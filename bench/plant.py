@@ -1,0 +1,567 @@
+"""The MuJoCo small SUV as a plant: compile with per-run overrides, step with tyres, read out.
+
+:class:`Plant` compiles ``models/small_suv/scene.xml`` through :class:`mujoco.MjSpec`
+with the vehicle parameter set and the run's overrides applied (CG height,
+payload, road mu, entry speed, physics timestep; never by copying XML),
+settles the vehicle on its suspension, and puts it at the entry speed with
+the wheels spinning to match. Every physics step the Magic Formula tyres
+(:mod:`bench.tyre`) turn the previous step's normal loads (MuJoCo's wheel
+contacts, read by touch sensors after ``mj_step``: the documented 1 ms lag)
+and the wheel slips into forces applied at the contact points.
+
+How the model realises the design parameters (SPEC §1) is in
+``models/small_suv/README.md``; :func:`suspension_design` computes it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from bench.config import ConfigError
+from bench.trace import CORNERS, SIGNALS
+from bench.tyre import TyreParams, Tyres, slips
+from controllers.interface import Commands, Measurement
+from models.params import G, VehicleParams
+
+MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "small_suv"
+SCENE_XML = MODEL_DIR / "scene.xml"
+FRONT = (0, 1)
+LEFT = (0, 2)
+
+
+class SimulationError(RuntimeError):
+    """MuJoCo warned (instability, contact overflow, ...) or the state went non-finite."""
+
+
+def _numeric(spec: mujoco.MjSpec, name: str) -> np.ndarray:
+    n = spec.numeric(name)
+    if n is None:
+        raise ValueError(f"model {SCENE_XML} lacks <numeric name='{name}'>")
+    return np.array(n.data, dtype=float)
+
+
+@dataclass(frozen=True)
+class SuspensionDesign:
+    """Suspension and mass numbers derived from a parameter set (README.md, "Derived").
+
+    All per-corner arrays are in ``CORNERS`` order; stiffnesses and damping act
+    along the slide axes, which lean by ``theta`` so that the roll centre is at
+    ``roll_centre_height`` on the centreline.
+    """
+
+    roll_centre_height: float
+    theta: float
+    lever: float
+    x_sprung: float
+    corner_spring: np.ndarray
+    heave_spring: np.ndarray
+    springref: np.ndarray
+    damping: float
+    static_load: np.ndarray
+    sprung_inertia: np.ndarray
+    hub_mass: np.ndarray
+
+
+def suspension_design(
+    vehicle: VehicleParams,
+    *,
+    roll_centre_height: float,
+    front_share: float,
+    ride_frequency: tuple[float, float],
+    wheel_mass: float,
+    knuckle_mass: float,
+    unsprung_izz: np.ndarray,
+) -> SuspensionDesign:
+    """Spring, damper and mass numbers that make the model match ``vehicle``.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        The parameter set (SPEC §1).
+    roll_centre_height : float
+        Roll-axis height above the road, m.
+    front_share : float
+        Share of the roll stiffness at the front axle, 1.
+    ride_frequency : (float, float)
+        Front / rear heave frequencies of the sprung corners, Hz.
+    wheel_mass, knuckle_mass : float
+        Mass of each wheel body and each front steering knuckle, kg.
+    unsprung_izz : numpy.ndarray
+        (4,) yaw inertia of each corner's unsprung bodies about their own centres, kg m^2.
+    """
+    t2 = vehicle.track / 2
+    theta = math.atan(roll_centre_height / t2)
+    c = math.cos(theta)
+    lever = t2 / c  # distance roll centre -> slide axis line through the contact patch
+    m_u = (vehicle.m - vehicle.ms) / 4
+    hub_mass = np.array([m_u - wheel_mass - knuckle_mass] * 2 + [m_u - wheel_mass] * 2)
+    if np.any(hub_mass <= 0):
+        raise ConfigError(
+            f"unsprung mass per corner {m_u:.1f} kg is below the wheel+knuckle mass of the model"
+        )
+    x_u = np.array([vehicle.lf, vehicle.lf, -vehicle.lr, -vehicle.lr])
+    y_u = np.array([t2, -t2, t2, -t2])
+    # sprung CG placed so that the whole-vehicle CG is lf behind the front axle
+    x_s = -float(np.sum(m_u * x_u)) / vehicle.ms
+    L = vehicle.wheelbase
+    w_sprung = vehicle.ms * G * np.array([vehicle.lr + x_s, vehicle.lf - x_s]) / L / 2
+    k_roll_axle = vehicle.K_phi * np.array([front_share, 1 - front_share])
+    k_corner = k_roll_axle / (2 * lever**2)
+    k_ride = w_sprung / G * (2 * math.pi * np.asarray(ride_frequency)) ** 2 * c * c
+    k_heave = (k_ride - k_corner) / 2
+    if np.any(k_heave < 0):
+        raise ConfigError(
+            f"roll stiffness {vehicle.K_phi} N m/rad exceeds what the model's ride rates carry"
+        )
+    springref_axle = -w_sprung * c / k_ride  # axial preload W cos(theta) at zero travel
+    static = vehicle.m * G * np.array([vehicle.lr, vehicle.lr, vehicle.lf, vehicle.lf]) / L / 2
+    hs = vehicle.hs
+    ixx = vehicle.Ix - vehicle.ms * hs**2  # Table 1's Ix is about the roll axis
+    izz = vehicle.Iz - vehicle.ms * x_s**2 - float(np.sum(m_u * (x_u**2 + y_u**2) + unsprung_izz))
+    if ixx <= 0 or izz <= 0:
+        raise ConfigError("vehicle inertias too small for the model's mass distribution")
+    return SuspensionDesign(
+        roll_centre_height=roll_centre_height,
+        theta=theta,
+        lever=lever,
+        x_sprung=x_s,
+        corner_spring=np.repeat(k_corner, 2),
+        heave_spring=k_heave,
+        springref=np.repeat(springref_axle, 2),
+        damping=vehicle.C_phi / (4 * lever**2),
+        static_load=static,
+        sprung_inertia=np.array([ixx, 0.95 * izz, izz]),
+        hub_mass=hub_mass,
+    )
+
+
+def _check(name: str, value: float, lo: float, hi: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ConfigError(f"{name} must be a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ConfigError(f"{name} = {value} is out of range [{lo}, {hi}]")
+    return float(value)
+
+
+_SIGNAL_NAMES = [s[0] for s in SIGNALS]
+
+
+class Plant:
+    """The small SUV, compiled for one run.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        Parameter set (masses, inertias, geometry, roll stiffness/damping,
+        cornering stiffness, steering ratio, actuator lags and limits).
+    cg_height_m : float or None
+        Sprung-mass CG height above the road, m (None: the model's calibrated
+        default, ``<numeric name="cg_height_default">``). The roll centre stays
+        where the suspension puts it, so ``hs = cg_height_m - roll_centre_height``.
+    mu : float
+        Road friction coefficient, 1.
+    speed_kmh : float
+        Entry speed, km/h.
+    payload_kg : float
+        Extra mass at the sprung CG, kg.
+    physics_dt : float
+        Physics timestep, s.
+    tyre : TyreParams or None
+        Tyre coefficients (None: defaults with ``fz0`` = static corner loads and
+        cornering stiffness Cf/2, Cr/2).
+    """
+
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        *,
+        cg_height_m: float | None = None,
+        mu: float = 1.1,
+        speed_kmh: float = 80.0,
+        payload_kg: float = 0.0,
+        physics_dt: float = 0.001,
+        tyre: TyreParams | None = None,
+    ) -> None:
+        self.vehicle = vehicle
+        self.mu = _check("mu", mu, 0.05, 2.0)
+        self.speed_kmh = _check("speed_kmh", speed_kmh, 0.0, 250.0)
+        self.payload_kg = _check("payload_kg", payload_kg, 0.0, 2000.0)
+        self._dt = _check("physics_dt", physics_dt, 1e-5, 0.005)
+        spec = mujoco.MjSpec.from_file(str(SCENE_XML))
+        h_rc = float(_numeric(spec, "roll_centre_height")[0])
+        if cg_height_m is None:
+            cg_height_m = float(_numeric(spec, "cg_height_default")[0])
+        lo = round(h_rc + 0.05, 3)
+        self._cg = _check("cg_height_m", cg_height_m, max(0.3, lo), 1.5)
+        unsprung_izz = np.zeros(4)
+        for i, c in enumerate(CORNERS):
+            for name in (f"hub_{c}", f"knuckle_{c}", f"wheel_{c}"):
+                b = spec.body(name)
+                if b is not None:
+                    unsprung_izz[i] += b.inertia[2]
+        wheel_mass = spec.body("wheel_fl").mass
+        self.design = des = suspension_design(
+            vehicle,
+            roll_centre_height=h_rc,
+            front_share=float(_numeric(spec, "roll_stiffness_front_share")[0]),
+            ride_frequency=tuple(_numeric(spec, "ride_frequency")[:2]),
+            wheel_mass=wheel_mass,
+            knuckle_mass=spec.body("knuckle_fl").mass,
+            unsprung_izz=unsprung_izz,
+        )
+        self._apply_spec(spec, des)
+        self._spec = spec
+        self.model = m = spec.compile()
+        self.data = mujoco.MjData(m)
+        self._index(m)
+        self.tyres = Tyres(
+            tyre
+            or TyreParams(
+                fz0=des.static_load,
+                c_alpha0=np.array([vehicle.Cf, vehicle.Cf, vehicle.Cr, vehicle.Cr]) / 2,
+            )
+        )
+        self._vmin = self.tyres.params.v_min
+        self._handwheel = 0.0
+        self._last = Commands.zero()
+        self._settle()
+
+    # ------------------------------------------------------------------ build
+    def _apply_spec(self, spec: mujoco.MjSpec, des: SuspensionDesign) -> None:
+        v = self.vehicle
+        r = v.wheel_radius
+        t2 = v.track / 2
+        spec.option.timestep = self._dt
+        ch = spec.body("chassis")
+        ch.mass = v.ms + self.payload_kg
+        ch.ipos = [des.x_sprung, 0.0, self._cg]
+        ch.inertia = des.sprung_inertia
+        spec.site("cg").pos = [des.x_sprung, 0.0, self._cg]
+        s, c = math.sin(des.theta), math.cos(des.theta)
+        x = {"f": v.lf, "r": -v.lr}
+        for i, corner in enumerate(CORNERS):
+            side = 1.0 if corner[1] == "l" else -1.0
+            spec.body(f"hub_{corner}").pos = [x[corner[0]], side * t2, r]
+            spec.body(f"hub_{corner}").mass = des.hub_mass[i]
+            j = spec.joint(f"susp_{corner}")
+            j.axis = [0.0, side * s, c]
+            j.stiffness[0] = des.corner_spring[i]
+            j.springref = des.springref[i]
+            j.damping[0] = des.damping
+            spec.geom(f"tyre_{corner}").size[0] = r
+            spec.geom(f"tyre_{corner}_visual").size[0] = r
+            spec.site(f"contact_{corner}").size[0] = r + 0.02
+            a = spec.actuator(f"brake_{corner}")
+            a.dynprm[0] = v.brake_tau
+            a.ctrlrange = [0.0, v.brake_pressure_max]
+            a = spec.actuator(f"active_{corner}")
+            a.dynprm[0] = v.suspension_tau
+            a.ctrlrange = [-v.suspension_force_max, v.suspension_force_max]
+            a.gear[0] = -c
+        for k, axle in enumerate(("front", "rear")):
+            t = spec.tendon(f"heave_{axle}")
+            t.stiffness[0] = des.heave_spring[k]
+            t.springlength = [2 * des.springref[2 * k]] * 2
+        spec.geom("road").friction[0] = self.mu
+        for g in ("body_lower", "body_upper"):
+            spec.geom(g).friction[0] = self.mu
+
+    def _index(self, m: mujoco.MjModel) -> None:
+        def jid(name: str) -> int:
+            return m.joint(name).id
+
+        self._chassis = m.body("chassis").id
+        self._root_qpos = m.jnt_qposadr[jid("root")]
+        self._root_dof = m.jnt_dofadr[jid("root")]
+        self._wheel_b = np.array([m.body(f"wheel_{c}").id for c in CORNERS])
+        self._carrier_b = np.array(
+            [m.body(f"knuckle_{c}" if c[0] == "f" else f"hub_{c}").id for c in CORNERS]
+        )
+        self._spin_dof = np.array([m.jnt_dofadr[jid(f"spin_{c}")] for c in CORNERS])
+        self._susp_qpos = np.array([m.jnt_qposadr[jid(f"susp_{c}")] for c in CORNERS])
+        self._steer_qpos = np.array([m.jnt_qposadr[jid(f"steer_{c}")] for c in ("fl", "fr")])
+        self._steer_act = np.array([m.actuator(f"steer_{c}").id for c in ("fl", "fr")])
+        self._brake_act = np.array([m.actuator(f"brake_{c}").id for c in CORNERS])
+        self._active_act = np.array([m.actuator(f"active_{c}").id for c in CORNERS])
+        self._brake_actadr = m.actuator_actadr[self._brake_act]
+        self._active_actadr = m.actuator_actadr[self._active_act]
+        self._touch = np.array([m.sensor_adr[m.sensor(f"load_{c}").id] for c in CORNERS])
+        a = m.sensor_adr[m.sensor("cg_accel").id]
+        self._accel = slice(a, a + 3)
+        self._ipos = m.body_ipos[self._chassis].copy()
+        self._r = self.vehicle.wheel_radius
+        self._kb = self.vehicle.brake_gain
+        self._xfrc = np.zeros((4, 6))
+        # per-wheel tyre state of the last physics step (for the trace and measure)
+        self._fz = np.zeros(4)
+        self._fx = np.zeros(4)
+        self._fy = np.zeros(4)
+        self._kappa = np.zeros(4)
+        self._alpha = np.zeros(4)
+        self._travel0 = np.zeros(4)
+
+    def _settle(self, seconds: float = 1.0) -> None:
+        """Let the vehicle settle at rest, then set the entry speed (wheels spinning to match)."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        for _ in range(int(round(seconds / self._dt))):
+            self._tyre_step()
+            mujoco.mj_step(m, d)
+        self._check_state("settling")
+        q0, v0 = self._root_qpos, self._root_dof
+        d.qpos[q0 : q0 + 2] = 0.0
+        d.qvel[:] = 0.0
+        quat = d.qpos[q0 + 3 : q0 + 7]
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, quat)
+        v = self.speed_kmh / 3.6
+        d.qvel[v0 : v0 + 3] = v * R.reshape(3, 3)[:, 0]
+        d.qvel[self._spin_dof] = v / self._r
+        d.act[:] = 0.0
+        d.ctrl[:] = 0.0
+        d.time = 0.0
+        d.xfrc_applied[:] = 0.0
+        d.qfrc_applied[:] = 0.0
+        d.warning.number[:] = 0
+        mujoco.mj_forward(m, d)
+        self._travel0 = d.qpos[self._susp_qpos].copy()
+        self._tyre_step()
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def physics_dt(self) -> float:
+        """Physics timestep, s."""
+        return self._dt
+
+    @property
+    def cg_height_m(self) -> float:
+        """Sprung-mass CG height above the road used for this run, m."""
+        return self._cg
+
+    @property
+    def roll_centre_height_m(self) -> float:
+        """Roll-axis height above the road, m (a property of the suspension geometry)."""
+        return self.design.roll_centre_height
+
+    @property
+    def hs_m(self) -> float:
+        """Sprung CG height above the roll axis for this run, m."""
+        return self._cg - self.design.roll_centre_height
+
+    @property
+    def brake_pressure_max(self) -> float:
+        """Brake pressure limit, Pa."""
+        return self.vehicle.brake_pressure_max
+
+    @property
+    def suspension_force_max(self) -> float:
+        """Active-suspension force limit per corner, N."""
+        return self.vehicle.suspension_force_max
+
+    @property
+    def time(self) -> float:
+        """Simulation time, s."""
+        return self.data.time
+
+    def mjcf_xml(self) -> str:
+        """The compiled model (with this run's overrides) as MJCF text."""
+        return self._spec.to_xml()
+
+    # ------------------------------------------------------------------ inputs
+    def set_handwheel(self, angle_rad: float) -> None:
+        """Set the handwheel angle, rad (road-wheel angle = angle / steering ratio)."""
+        if not math.isfinite(angle_rad):
+            raise SimulationError(f"handwheel angle is not finite ({angle_rad})")
+        self._handwheel = float(angle_rad)
+        self.data.ctrl[self._steer_act] = angle_rad / self.vehicle.steering_ratio
+
+    def apply(self, commands: Commands) -> None:
+        """Set brake pressure (Pa) and active-suspension force (N) demands, clipped to the limits."""
+        d = self.data
+        p = np.clip(commands.brake_pressure, 0.0, self.vehicle.brake_pressure_max)
+        f = np.clip(
+            commands.suspension_force,
+            -self.vehicle.suspension_force_max,
+            self.vehicle.suspension_force_max,
+        )
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(f))):
+            raise SimulationError("non-finite actuator command")
+        d.ctrl[self._brake_act] = p
+        d.ctrl[self._active_act] = f
+        self._last = commands
+
+    # ------------------------------------------------------------------ stepping
+    def _tyre_step(self) -> None:
+        """Tyre forces from the last forward pass, applied for the next step (the hot path)."""
+        m, d = self.model, self.data
+        xpos = d.xpos[self._wheel_b]
+        R = d.xmat[self._carrier_b]
+        cvel = d.cvel[self._wheel_b]
+        fz = d.sensordata[self._touch]
+        rel = xpos - d.subtree_com[self._chassis]
+        w = cvel[:, :3]
+        vxw = cvel[:, 3] + w[:, 1] * rel[:, 2] - w[:, 2] * rel[:, 1]
+        vyw = cvel[:, 4] + w[:, 2] * rel[:, 0] - w[:, 0] * rel[:, 2]
+        hx, hy = R[:, 0], R[:, 3]
+        inv = 1.0 / np.sqrt(hx * hx + hy * hy)
+        hx = hx * inv
+        hy = hy * inv
+        omega = w[:, 0] * R[:, 1] + w[:, 1] * R[:, 4] + w[:, 2] * R[:, 7]
+        vx = vxw * hx + vyw * hy
+        vy = vyw * hx - vxw * hy
+        kappa, alpha = slips(vx, vy, omega * self._r, self._vmin)
+        # no tyre force once the wheel plane is far from upright (vehicle on its side)
+        fz = np.where(np.abs(R[:, 7]) < 0.5, fz, 0.0)
+        fx, fy, slope = self.tyres.forces(fz, kappa, alpha, self.mu)
+        zc = xpos[:, 2]
+        f = self._xfrc
+        f[:, 0] = fx * hx - fy * hy
+        f[:, 1] = fx * hy + fy * hx
+        f[:, 3] = zc * f[:, 1]
+        f[:, 4] = -zc * f[:, 0]
+        d.xfrc_applied[self._wheel_b] = f
+        # wheel spin: tyre torque linearised implicitly (damping D, compensated explicitly)
+        damp = zc * self._r * slope / np.maximum(np.abs(vx), self._vmin)
+        m.dof_damping[self._spin_dof] = damp
+        d.qfrc_applied[self._spin_dof] = damp * d.qvel[self._spin_dof]
+        m.dof_frictionloss[self._spin_dof] = self._kb * d.act[self._brake_actadr]
+        self._fz, self._fx, self._fy, self._kappa, self._alpha = fz, fx, fy, kappa, alpha
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps (tyre forces every step); raise on MuJoCo warnings."""
+        m, d = self.model, self.data
+        tyre_step, mj_step = self._tyre_step, mujoco.mj_step
+        for _ in range(n):
+            mj_step(m, d)
+            tyre_step()
+        self._check_state(f"t = {d.time:.3f} s")
+
+    def _check_state(self, when: str) -> None:
+        d = self.data
+        if d.warning.number.any():
+            names = [
+                w.name.removeprefix("mjWARN_")
+                for w in mujoco.mjtWarning
+                if w.value < len(d.warning.number) and d.warning.number[w.value] > 0
+            ]
+            raise SimulationError(f"MuJoCo warning(s) {', '.join(names)} at {when}")
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise SimulationError(f"non-finite state at {when}")
+
+    # ------------------------------------------------------------------ outputs
+    def _kinematics(self) -> tuple:
+        d = self.data
+        q0, v0 = self._root_qpos, self._root_dof
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, d.qpos[q0 + 3 : q0 + 7])
+        R = R.reshape(3, 3)
+        wb = d.qvel[v0 + 3 : v0 + 6]
+        arm = R @ self._ipos
+        pos = d.qpos[q0 : q0 + 3] + arm
+        vel = d.qvel[v0 : v0 + 3] + np.cross(R @ wb, arm)
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+        roll = math.atan2(R[2, 1], R[2, 2])
+        p, q, r = wb
+        sr, cr = math.sin(roll), math.cos(roll)
+        cp = max(math.cos(pitch), 1e-6)
+        roll_rate = p + (q * sr + r * cr) * math.tan(pitch)
+        yaw_rate = (q * sr + r * cr) / cp
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        acc = d.xmat[self._chassis].reshape(3, 3) @ d.sensordata[self._accel]
+        acc[2] -= G
+        return pos, vel, acc, yaw, pitch, roll, roll_rate, yaw_rate, cy, sy
+
+    def measure(self) -> Measurement:
+        """Readouts for a controller at the current time (SI units, ISO 8855 signs)."""
+        d = self.data
+        _, vel, acc, _, _, roll, roll_rate, yaw_rate, cy, sy = self._kinematics()
+        return Measurement(
+            t=d.time,
+            vx=cy * vel[0] + sy * vel[1],
+            vy=cy * vel[1] - sy * vel[0],
+            yaw_rate=yaw_rate,
+            roll=roll,
+            roll_rate=roll_rate,
+            ay=cy * acc[1] - sy * acc[0],
+            steer=float(np.mean(d.qpos[self._steer_qpos])),
+            wheel_speed=d.qvel[self._spin_dof].copy(),
+            slip_ratio=self._kappa.copy(),
+            normal_load=self._fz.copy(),
+        )
+
+    def state_vector(self) -> np.ndarray:
+        """All :data:`bench.trace.SIGNALS` columns of the current state, in that order."""
+        d = self.data
+        pos, vel, acc, yaw, pitch, roll, roll_rate, yaw_rate, cy, sy = self._kinematics()
+        q0 = self._root_qpos
+        xpos = d.xpos[self._wheel_b]
+        xquat = d.xquat[self._wheel_b]
+        fz = self._fz
+        left = fz[0] + fz[2]
+        right = fz[1] + fz[3]
+        tot = left + right
+        cmd = self._last
+        return np.concatenate(
+            (
+                (d.time, pos[0], pos[1], pos[2]),
+                d.qpos[q0 + 3 : q0 + 7],
+                xpos.T.ravel(),
+                xquat.T.ravel(),
+                (
+                    cy * vel[0] + sy * vel[1],
+                    cy * vel[1] - sy * vel[0],
+                    yaw,
+                    yaw_rate,
+                    roll,
+                    roll_rate,
+                    pitch,
+                    cy * acc[1] - sy * acc[0],
+                    cy * acc[0] + sy * acc[1],
+                    self._handwheel,
+                    float(np.mean(d.qpos[self._steer_qpos])),
+                    cmd.yaw_rate_ref,
+                    cmd.yaw_moment,
+                    cmd.roll_moment,
+                ),
+                d.ctrl[self._brake_act],
+                d.act[self._brake_actadr],
+                d.ctrl[self._active_act],
+                d.act[self._active_actadr],
+                fz,
+                self._fx,
+                self._fy,
+                self._alpha,
+                self._kappa,
+                d.qvel[self._spin_dof],
+                d.qpos[self._susp_qpos] - self._travel0,
+                np.maximum(xpos[:, 2] - self._r, 0.0),
+                ((left - right) / tot if tot > 0 else 0.0, math.hypot(vel[0], vel[1])),
+            )
+        )
+
+    def fill_row(self, row: np.ndarray, index: dict[str, int] | None = None) -> None:
+        """Write the SIGNALS columns of the current state into a trace row.
+
+        Parameters
+        ----------
+        row : numpy.ndarray
+            A row of a :class:`bench.trace.TraceBuilder` (filled in place).
+        index : dict or None
+            Column name -> position in ``row`` (``TraceBuilder.index``); None: ``row``
+            holds the SIGNALS columns first, in their order.
+        """
+        vec = self.state_vector()
+        if index is None:
+            row[: len(vec)] = vec
+            return
+        key = id(index)
+        if getattr(self, "_perm_key", None) != key:
+            self._perm = np.array([index[n] for n in _SIGNAL_NAMES])
+            self._perm_key = key
+        row[self._perm] = vec
