@@ -319,7 +319,7 @@ def parse_range(
         raise ConfigError(f"{what} must be {form} (numbers), got {text!r}")
     lo, hi = nums[0], nums[1]
     step = nums[2] if len(nums) == 3 else None
-    if hi <= lo or (step is not None and step <= 0):
+    if hi < lo or (hi == lo and not need_step) or (step is not None and step <= 0):
         raise ConfigError(f"{what} {text!r} is empty: need lo < hi and step > 0")
     return lo, hi, step
 

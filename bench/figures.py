@@ -1,0 +1,267 @@
+"""The paper's figures drawn from this bench's own data (matplotlib, Agg, PNG files).
+
+Pure plotting: every function takes plain data (sweep summaries from
+:mod:`bench.sweep`, :class:`bench.trace.Trace` objects, arrays) and a path,
+and writes one PNG. :mod:`bench.report` gathers the data and calls these.
+Figure numbers are the paper's (Yim & Park 2011).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from bench.trace import CORNERS, Trace
+
+LABELS = {
+    "none": "No control",
+    "h2": "Nominal H2",
+    "proposed": "Proposed",
+    "scsw-exact": "SCSW exact",
+}
+"""Legend names, as the paper's figures (extra controllers keep their own name)."""
+STYLES = {
+    "none": {"color": "0.35", "ls": ":"},
+    "h2": {"color": "tab:blue", "ls": "--"},
+    "proposed": {"color": "tab:red", "ls": "-"},
+    "scsw-exact": {"color": "tab:green", "ls": "-."},
+}
+PAPER_SPEEDS_KMH = {"none": 57.0, "h2": 57.0 * 1.53, "proposed": 57.0 * 2.19}
+"""Paper Fig. 10 / §4 text: 57 km/h uncontrolled, +53 % nominal H2, +119 % proposed."""
+G = 9.81
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def label(ctrl: str) -> str:
+    return LABELS.get(ctrl, ctrl)
+
+
+def style(ctrl: str) -> dict:
+    return STYLES.get(ctrl, {})
+
+
+def _save(fig, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def fig_speeds(summary: Mapping[str, dict], path: Path) -> Path:
+    """Fig. 10: rollover speed per controller (bar, bracket as error bar) beside the paper's."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ctrls = list(summary)
+    x = np.arange(len(ctrls))
+    for i, c in enumerate(ctrls):
+        d = summary[c]
+        v = d.get("rollover_speed_kmh")
+        col = style(c).get("color", "tab:gray")
+        if v is None:
+            hi = max(p[0] for p in d.get("points", [[0]])) if d.get("points") else 0
+            ax.bar(i + 0.2, hi, 0.4, color="none", edgecolor=col, hatch="//")
+            ax.annotate(f"> {hi:g}", (i + 0.2, hi), ha="center", va="bottom")
+        else:
+            ax.bar(i + 0.2, v, 0.4, color=col, label="this bench" if i == 0 else None)
+            ax.annotate(f"{v:g}", (i + 0.2, v), ha="center", va="bottom")
+            if d.get("status") != "found":
+                ax.annotate(
+                    d.get("status", ""), (i + 0.2, v / 2), ha="center", rotation=90, color="w"
+                )
+        if c in PAPER_SPEEDS_KMH:
+            pv = PAPER_SPEEDS_KMH[c]
+            ax.bar(i - 0.2, pv, 0.4, color="none", edgecolor=col, label="paper" if i == 0 else None)
+            ax.annotate(f"{pv:.0f}", (i - 0.2, pv), ha="center", va="bottom", color=col)
+    ax.set_xticks(x, [label(c) for c in ctrls])
+    ax.set_ylabel("rollover speed (km/h)")
+    ax.set_title("Fig. 10  Rollover speeds (left: paper, right: this bench)")
+    ax.legend(loc="upper left")
+    return _save(fig, path)
+
+
+def fig_thresholds(summary: Mapping[str, dict], path: Path, cg_range: tuple[float, float]) -> Path:
+    """Fig. 9: lowest rolling CG height (mm) against entry speed, per controller.
+
+    A speed at which the controller never rolled over in the searched range is
+    drawn as an open triangle at the top of the range.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for c, d in summary.items():
+        pts = d["points"]
+        v = np.array([p["speed_kmh"] for p in pts], float)
+        h = np.array([np.nan if p["threshold_cg_height_m"] is None else p["threshold_cg_height_m"]
+                      for p in pts])  # fmt: skip
+        st = style(c)
+        ax.plot(v, h * 1000, marker="o", label=label(c), **st)
+        never = np.isnan(h)
+        if never.any():
+            ax.plot(v[never], np.full(never.sum(), cg_range[1] * 1000), "^", mfc="none",
+                    color=st.get("color"))  # fmt: skip
+    ax.set_ylim(cg_range[0] * 1000 - 20, cg_range[1] * 1000 + 20)
+    ax.set_xlabel("vehicle speed (km/h)")
+    ax.set_ylabel("CG height (mm)")
+    ax.set_title("Fig. 9  Rollover thresholds (open triangle: no rollover in range)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def _yaw_error(tr: Trace) -> np.ndarray:
+    r_d = tr["yaw_rate_ref"]
+    if np.all(np.isnan(r_d)):
+        return np.full(len(tr), np.nan)
+    return r_d - tr["yaw_rate"]
+
+
+def fig_responses(traces: Mapping[str, Trace], path: Path) -> Path:
+    """Fig. 11: a_y (g), roll (deg), yaw-rate error (deg/s), a_x (g), v_x (m/s) against time."""
+    plt = _plt()
+    panels = [
+        ("(a) lateral acceleration (g)", lambda tr: tr["ay"] / G),
+        ("(b) roll angle (deg)", lambda tr: np.degrees(tr["roll"])),
+        ("(c) yaw rate error (deg/s)", lambda tr: np.degrees(_yaw_error(tr))),
+        ("(d) longitudinal acceleration (g)", lambda tr: tr["ax"] / G),
+        ("(e) longitudinal velocity (m/s)", lambda tr: tr["vx"]),
+    ]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 11), sharex=True)
+    for ax, (title, f) in zip(axes, panels, strict=True):
+        for c, tr in traces.items():
+            ax.plot(tr.t, f(tr), label=label(c), **style(c))
+        ax.set_ylabel(title, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("Fig. 11  Responses, fixed fishhook 221 deg at 80 km/h")
+    return _save(fig, path)
+
+
+def fig_moments(traces: Mapping[str, Trace], path: Path) -> Path:
+    """Fig. 12: upper-level yaw moment and roll moment inputs (N m)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for ax, (col, title) in zip(
+        axes, [("yaw_moment_cmd", "(a) yaw moment input (N m)"),
+               ("roll_moment_cmd", "(b) roll moment input (N m)")], strict=True
+    ):  # fmt: skip
+        for c, tr in traces.items():
+            if c != "none":
+                ax.plot(tr.t, tr[col], label=label(c), **style(c))
+        ax.set_ylabel(title, fontsize=8)
+        ax.grid(alpha=0.3)
+    if any(c != "none" for c in traces):
+        axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("Fig. 12  Control inputs")
+    return _save(fig, path)
+
+
+def fig_actuators(traces: Mapping[str, Trace], path: Path) -> Path:
+    """Fig. 13: applied brake pressure per wheel (MPa) per controller; active-suspension force (N)."""
+    plt = _plt()
+    ctrls = [c for c in traces if c != "none"]
+    fig, axes = plt.subplots(len(ctrls) + 1, 1, figsize=(7, 2.6 * (len(ctrls) + 1)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, c in zip(axes, ctrls, strict=False):
+        tr = traces[c]
+        for corner, p in zip(CORNERS, tr.corners("brake_pressure").T, strict=True):
+            ax.plot(tr.t, p * 1e-6, label=corner.upper())
+        ax.set_ylabel(f"brake pressure, {label(c)} (MPa)", fontsize=8)
+        ax.legend(fontsize=7, ncol=4)
+        ax.grid(alpha=0.3)
+    ax = axes[-1]
+    for c in ctrls:
+        tr = traces[c]
+        f = tr.corners("suspension_force")
+        ax.plot(tr.t, f[:, 0], label=f"{label(c)} FL (= RL)", **style(c))
+        ax.plot(
+            tr.t, f[:, 1], label=f"{label(c)} FR (= RR)", color=style(c).get("color"), alpha=0.5
+        )
+    ax.set_ylabel("active suspension force (N)", fontsize=8)
+    if ctrls:
+        ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("Fig. 13  Actuator inputs")
+    return _save(fig, path)
+
+
+def fig_paths(traces: Mapping[str, Trace], path: Path) -> Path:
+    """Fig. 14: CG paths in the ground plane (m); a cross marks a rollover."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for c, tr in traces.items():
+        ax.plot(tr["x"], tr["y"], label=label(c), **style(c))
+        t_roll = tr.meta.get("rollover_time_s")
+        if t_roll is not None:
+            i = min(int(np.searchsorted(tr.t, t_roll)), len(tr) - 1)
+            ax.plot(tr["x"][i], tr["y"][i], "x", ms=10, color=style(c).get("color"))
+    ax.set_xlabel("X (m)")
+    ax.set_ylabel("Y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("Fig. 14  Vehicle trajectories")
+    return _save(fig, path)
+
+
+SENSITIVITY_SIGNALS = [
+    ("roll", "roll angle (rad/m)", lambda tr: tr["roll"]),
+    ("ay", "lateral acceleration (m/s² per m)", lambda tr: tr["ay"]),
+    ("yaw_rate_error", "yaw rate error (rad/s per m)", _yaw_error),
+]
+
+
+def cg_sensitivity(lo: Trace, hi: Trace, dh_m: float) -> dict[str, np.ndarray]:
+    """Central difference ``(x(h + dh) - x(h - dh)) / (2 dh)`` of the Fig. 15 signals.
+
+    Parameters
+    ----------
+    lo, hi : Trace
+        Runs at CG height h - dh and h + dh (same scenario, same sample times).
+    dh_m : float
+        Half the CG-height step, m.
+
+    Returns
+    -------
+    dict
+        ``t`` (s) and one array per name of :data:`SENSITIVITY_SIGNALS` (unit per m of CG height),
+        over the common length of the two runs.
+    """
+    if not (math.isfinite(dh_m) and dh_m > 0):
+        raise ValueError(f"dh_m must be positive, got {dh_m}")
+    n = min(len(lo), len(hi))
+    if not np.allclose(lo.t[:n], hi.t[:n]):
+        raise ValueError("the two runs are not sampled at the same times")
+    out = {"t": lo.t[:n]}
+    for name, _, f in SENSITIVITY_SIGNALS:
+        out[name] = (f(hi)[:n] - f(lo)[:n]) / (2 * dh_m)
+    return out
+
+
+def fig_sensitivity(sens: Mapping[str, dict[str, np.ndarray]], path: Path, dh_m: float) -> Path:
+    """Fig. 15: trajectory sensitivity to CG height of the nonlinear runs, per controller."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(SENSITIVITY_SIGNALS), 1, figsize=(7, 7), sharex=True)
+    for ax, (name, title, _) in zip(axes, SENSITIVITY_SIGNALS, strict=True):
+        for c, s in sens.items():
+            ax.plot(s["t"], s[name], label=label(c), **style(c))
+        ax.set_ylabel(title, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(f"Fig. 15  Sensitivity to CG height (central difference, ±{dh_m * 1000:g} mm)")
+    return _save(fig, path)

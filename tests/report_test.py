@@ -1,0 +1,125 @@
+"""Tests of bench.figures and bench.report: figures from synthetic data, the tables, and an
+end-to-end report on the real bench with short runs and a tiny sweep."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bench import figures
+from bench.report import markdown, paper_table
+from bench.synthetic import synthetic_trace
+from bench.trace import Trace
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _png(path):
+    data = path.read_bytes()
+    assert data[:8] == PNG and len(data) > 5000, path
+    return data
+
+
+def test_time_history_figures_from_synthetic_traces(tmp_path):
+    traces = {c: synthetic_trace(4.0, roll_gain=g) for c, g in
+              (("none", 1.0), ("h2", 0.7), ("proposed", 0.5))}  # fmt: skip
+    for fn, name in ((figures.fig_responses, "11.png"), (figures.fig_moments, "12.png"),
+                     (figures.fig_actuators, "13.png"), (figures.fig_paths, "14.png")):  # fmt: skip
+        _png(fn(traces, tmp_path / name))
+
+
+def _trace(h, a):
+    t = np.arange(0, 2, 0.01)
+    cols = {"t": t, "roll": a * h * np.sin(t), "ay": 3 * a * h * t, "yaw_rate": h * t**2,
+            "yaw_rate_ref": np.zeros_like(t)}  # fmt: skip
+    return Trace(cols, {k: "-" for k in cols})
+
+
+def test_cg_sensitivity_is_a_central_difference():
+    lo, hi = _trace(0.59, 2.0), _trace(0.61, 2.0)
+    s = figures.cg_sensitivity(lo, hi, 0.01)
+    t = lo.t
+    # d/dh of a h sin t, 3 a h t, -(h t^2) (yaw error r_d - r with r_d = 0), linear in h: exact
+    np.testing.assert_allclose(s["roll"], 2.0 * np.sin(t), atol=1e-9)
+    np.testing.assert_allclose(s["ay"], 6.0 * t, atol=1e-9)
+    np.testing.assert_allclose(s["yaw_rate_error"], -(t**2), atol=1e-9)
+    with pytest.raises(ValueError):
+        figures.cg_sensitivity(lo, hi, 0.0)
+
+
+def _summaries():
+    speeds = {
+        "none": {"rollover_speed_kmh": 57.5, "status": "found", "bracket_kmh": [57.0, 57.5],
+                 "runs": 19, "points": [[30.0, False], [60.0, True]]},
+        "h2": {"rollover_speed_kmh": 87.5, "status": "found", "bracket_kmh": [87.0, 87.5],
+               "runs": 19, "points": [[30.0, False], [90.0, True]]},
+        "proposed": {"rollover_speed_kmh": None, "status": "never", "bracket_kmh": [160.0, None],
+                     "runs": 14, "points": [[30.0, False], [160.0, False]]},
+    }  # fmt: skip
+
+    def pts(hs):
+        return [{"speed_kmh": v, "threshold_cg_height_m": h, "status": "found" if h else "never"}
+                for v, h in zip((75.0, 80.0), hs, strict=True)]  # fmt: skip
+
+    thresholds = {"none": {"points": pts([0.6, 0.55]), "runs": 20},
+                  "h2": {"points": pts([0.7, 0.66]), "runs": 20},
+                  "proposed": {"points": pts([0.75, None]), "runs": 20}}  # fmt: skip
+    return speeds, thresholds
+
+
+def test_paper_table_and_markdown(tmp_path):
+    speeds, thresholds = _summaries()
+    rows = {r["controller"]: r for r in paper_table(speeds, thresholds)}
+    # 87.5 / 57.5 - 1 = 52.17 %; CG: max(0.7/0.6, 0.66/0.55) - 1 = 20 % at 80 km/h
+    np.testing.assert_allclose(rows["h2"]["bench_speed_gain_pct"], 100 * (87.5 / 57.5 - 1))
+    np.testing.assert_allclose(rows["h2"]["bench_cg_gain_pct"], 20.0)
+    assert rows["h2"]["bench_cg_gain_at_kmh"] == 80.0
+    assert rows["proposed"]["bench_speed_gain_pct"] is None  # never rolled in range
+    np.testing.assert_allclose(rows["proposed"]["bench_cg_gain_pct"], 25.0)  # 0.75/0.6 at 75
+    assert rows["proposed"]["paper_speed_gain_pct"] == 119.0  # paper §4: +119 %
+    _png(figures.fig_speeds(speeds, tmp_path / "10.png"))
+    _png(figures.fig_thresholds(thresholds, tmp_path / "9.png", (0.5, 0.8)))
+    doc = {"utc": "now", "base_config": {}, "paper_table": list(rows.values()),
+           "speed_sweep": {"resolution_kmh": 0.5, "result": speeds},
+           "threshold_sweep": {"resolution_m": 0.005, "range_m": [0.5, 0.8], "result": thresholds},
+           "cost_table": [{"controller": "h2", "true_cost": 1.5}], "figures": {"9.png": "Fig. 9"},
+           "timing": {"speed sweep": "1 s"}}  # fmt: skip
+    md = markdown(doc)
+    assert "| rollover speed, paper | 57 km/h | +53 % | +119 % |" in md
+    assert "87.5 km/h (+52 %)" in md and "+20 % (at 80 km/h)" in md
+    assert "![Fig. 9](9.png)" in md and "| h2 | 1.5 |" in md
+
+
+def test_report_end_to_end_real_bench(tmp_path):
+    """The whole report on the real runner: 1.5 s runs, a three-point speed scan, one CG scan."""
+    out = tmp_path / "rep"
+    cmd = [sys.executable, "-m", "bench.report", str(out), "--jobs", "2", "--no-progress",
+           "--history-duration-s", "1.5", "--sweep-duration-s", "1.5",
+           "--speed", "40:80", "--step", "20", "--resolution", "10",
+           "--speeds", "80:80:5", "--cg-range", "0.5:0.7", "--cg-step", "0.1",
+           "--cg-resolution", "0.05"]  # fmt: skip
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "report.json").read_text())
+    for name in ("fig09_thresholds.png", "fig10_rollover_speeds.png", "fig11_responses.png",
+                 "fig12_moments.png", "fig13_actuators.png", "fig14_paths.png",
+                 "fig15_cg_sensitivity.png"):  # fmt: skip
+        _png(out / name)
+        assert name in doc["figures"]
+    assert set(doc["speed_sweep"]["result"]) == {"none", "h2", "proposed"}
+    assert "Paper vs this bench" in (out / "report.md").read_text()
+    # a second report reuses every finished run
+    r2 = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    doc2 = json.loads((out / "report.json").read_text())
+    assert r2.returncode == 0 and "0 runs executed" in doc2["timing"]["speed sweep"]
+    assert doc2["speed_sweep"]["result"] == doc["speed_sweep"]["result"]
+
+
+def test_report_usage_error(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "bench.report", str(tmp_path), "--speed", "9:1"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "error" in r.stderr
