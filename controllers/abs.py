@@ -1,39 +1,49 @@
 """Anti-lock braking: per-wheel hold / dump / apply pressure modulation by slip.
 
-An industry-style ABS (the three-valve-state logic of a hydraulic modulator,
-as in Bosch's wheel-slip-threshold ABS) run at control rate on each wheel's
-longitudinal slip ratio ``s`` (``Measurement.slip_ratio``, negative when
-braking; we use the brake slip ``b = -s``):
+An industry-style ABS (the three-state logic of a hydraulic modulator's
+inlet/outlet valves, with slip thresholds and a wheel-slip-rate look-ahead in
+the manner of the wheel-deceleration thresholds of production ABS) run at
+control rate on each wheel's longitudinal slip ratio ``s``
+(``Measurement.slip_ratio``, negative when braking). With the brake slip
+``b = -s`` and its look-ahead ``bx = b + predict_s * db/dt`` (``db/dt`` by the
+difference of the last two control samples):
 
-========  =====================================  ===============================
-phase     entered when                           pressure command
-========  =====================================  ===============================
-apply     ``b < slip_low``                       raise toward the demand (rate-limited
-                                                 after the first dump, see below)
-hold      ``slip_low <= b <= slip_high``         keep the pressure the wheel has now
-dump      ``b > slip_high``                      release (command 0)
-========  =====================================  ===============================
+========  ==========================================  =========================
+phase     entered when                                pressure command
+========  ==========================================  =========================
+dump      ``b > slip_high`` or ``bx > slip_high``     release (command 0)
+hold      otherwise, unless both are below slip_low   keep the pressure the
+                                                      wheel has now
+apply     ``b < slip_low`` and ``bx < slip_low``      raise toward the demand
+========  ==========================================  =========================
 
-with hysteresis: a wheel in ``dump`` stays there until ``b`` falls below
-``slip_release`` (``slip_low <= slip_release <= slip_high``), so that it does
-not chatter at the upper threshold.
+with hysteresis: a dumping wheel goes on dumping until both ``b`` and ``bx``
+have fallen below ``slip_release`` (then it holds), so it neither chatters at
+the upper threshold nor dumps all the way down while it is already spinning
+back up.
 
 The brake actuator is a first-order lag (``brake_tau``, SPEC §3), so the
 pressure a wheel "has now" is not measured: the ABS runs the same lag on its
 own commands (exact discretisation) to estimate it. ``hold`` commands that
-estimate; ``apply`` commands ``p_est + apply_rate * brake_tau`` (which makes
-the lagged pressure rise at about ``apply_rate``), never above the demand. The
-first apply of a brake application is not rate-limited (a panic stop fills
-the brake as fast as the hydraulics allow); every re-apply after a dump is,
-as a real modulator's stepped re-apply is.
+estimate (which stops the lagged pressure where it is); ``apply`` commands
+``p_est + apply_rate * brake_tau`` (the lagged pressure then rises at about
+``apply_rate``), never above the demand. The first apply of a brake
+application is not rate-limited (it fills the brake as fast as the actuator
+allows); every re-apply after a dump is, like a modulator's stepped re-apply.
+The look-ahead is what lets a 100 Hz ABS work through a 60 ms actuator lag:
+without it a lightly loaded rear wheel is locked before the first dump takes
+effect.
 
-Below ``v_min`` (slip is ill-defined near standstill; real units switch off at
-a few km/h) and whenever the demand is zero the ABS passes the demand through
-and resets that wheel.
+Below ``v_min`` (slip is ill-defined near standstill; production units switch
+off at a few km/h) and whenever the demand is zero the ABS passes the demand
+through and resets that wheel.
 
-Defaults: the band ``[slip_low, slip_high] = [0.08, 0.20]`` brackets the peak
-of a typical dry-road Magic Formula longitudinal curve (0.1-0.15);
-``slip_release = 0.12``; ``apply_rate = 60 MPa/s``; ``v_min = 2 m/s``.
+Defaults, tuned on the bench's plant (straight-line full-pressure stop from
+80 km/h on mu 1.1, ``tests/closed_loop_test.py``): the band
+``[slip_low, slip_high] = [0.10, 0.25]`` brackets the peak of the plant's
+Magic Formula longitudinal curve (``bench.tyre``: peak near b = 0.2, 0.91 of
+the peak when locked); ``slip_release = 0.15``; ``apply_rate = 30 MPa/s``;
+``predict_s = 0.03 s``; ``v_min = 2 m/s``.
 """
 
 from __future__ import annotations
@@ -69,16 +79,26 @@ class AbsSettings:
         Re-apply pressure rate after a dump, Pa/s.
     v_min : float
         ABS inactive below this vehicle speed, m/s.
+    predict_s : float
+        Look-ahead of the slip prediction ``b + predict_s * db/dt``, s.
     """
 
-    slip_low: float = 0.08
-    slip_high: float = 0.20
-    slip_release: float = 0.12
-    apply_rate: float = 60.0e6
+    slip_low: float = 0.10
+    slip_high: float = 0.25
+    slip_release: float = 0.15
+    apply_rate: float = 30.0e6
     v_min: float = 2.0
+    predict_s: float = 0.03
 
     def __post_init__(self) -> None:
-        for name in ("slip_low", "slip_high", "slip_release", "apply_rate", "v_min"):
+        for name in (
+            "slip_low",
+            "slip_high",
+            "slip_release",
+            "apply_rate",
+            "v_min",
+            "predict_s",
+        ):
             v = getattr(self, name)
             if (
                 isinstance(v, bool)
@@ -145,6 +165,7 @@ class ABS:
         self._active = [False] * n
         self._dumped = [False] * n  # a dump happened in this brake application
         self._last_cmd = [0.0] * n
+        self._b_prev = [math.nan] * n
 
     @property
     def phase(self) -> np.ndarray:
@@ -172,42 +193,47 @@ class ABS:
         """
         st = self.settings
         a, step_up = self._a, self._step_up
-        lo, hi, rel = st.slip_low, st.slip_high, st.slip_release
+        lo, hi, rel, tp = st.slip_low, st.slip_high, st.slip_release, st.predict_s
+        inv_dt = 1.0 / self.control_dt
         fast = vx >= st.v_min
         out = np.empty(self.n)
+        dem_l = np.asarray(demand, float).tolist()
+        slip_l = np.asarray(slip_ratio, float).tolist()
         # plain Python over the wheels: a handful of float operations each, cheaper than numpy here
-        for i, (dem, s) in enumerate(
-            zip(
-                np.asarray(demand, float).tolist(),
-                np.asarray(slip_ratio, float).tolist(),
-                strict=True,
-            )
-        ):
+        for i in range(self.n):
+            dem, b = dem_l[i], -slip_l[i]
             last = self._last_cmd[i]
             p = last + (self._p_est[i] - last) * a  # the lagged pressure the last command gives
             self._p_est[i] = p
             if dem <= 0.0 or not fast:  # off: pass the demand through, forget this wheel
                 cmd = max(dem, 0.0)
                 self._phase[i], self._dumped[i], self._active[i] = APPLY, False, False
+                self._b_prev[i] = math.nan
             else:
-                b = -s
-                if b > hi or (self._phase[i] == DUMP and b >= rel):
+                bp = self._b_prev[i]
+                rate = 0.0 if bp != bp else (b - bp) * inv_dt  # NaN check: first sample
+                self._b_prev[i] = b
+                bx = b + tp * rate  # slip predicted one actuator lag ahead
+                ph0 = self._phase[i]
+                if ph0 == DUMP:
+                    ph = DUMP if (b >= rel and bx >= rel) else HOLD
+                elif b > hi or bx > hi:
                     ph = DUMP
-                elif b < lo:
+                elif bx < lo and b < lo:
                     ph = APPLY
                 else:
                     ph = HOLD
-                dumped = self._dumped[i] or ph == DUMP
                 if ph == DUMP:
                     cmd = 0.0
                 elif ph == HOLD:
                     cmd = min(p, dem)
-                elif dumped:
-                    cmd = min(p + step_up, dem)
-                else:
+                elif not self._dumped[i]:
                     cmd = dem
-                self._phase[i], self._dumped[i] = ph, dumped
-                self._active[i] = dumped or ph != APPLY
+                else:  # re-apply after a dump: rate-limited
+                    cmd = min(p + step_up, dem)
+                self._phase[i] = ph
+                self._dumped[i] = self._dumped[i] or ph == DUMP
+                self._active[i] = self._dumped[i] or ph != APPLY
             self._last_cmd[i] = cmd
             out[i] = cmd
         return out

@@ -62,16 +62,28 @@ def test_abs_keeps_slip_in_band_and_stops_shorter():
 
 
 def test_phases_follow_thresholds():
-    abs_ = ABS(0.01, 0.06, n=3)
-    cmd = abs_(np.array([5e6, 5e6, 5e6]), np.array([-0.02, -0.15, -0.3]), 20.0)
+    st = AbsSettings()
+    abs_ = ABS(0.01, 0.06, st, n=3)
+    # first sample (no slip rate yet): below the band, in it, above it
+    cmd = abs_(np.full(3, 5e6), np.array([-0.02, -0.15, -0.3]), 20.0)
     np.testing.assert_array_equal(abs_.phase, [APPLY, HOLD, DUMP])
     assert cmd[0] == 5e6 and cmd[2] == 0.0
     np.testing.assert_allclose(cmd[1], 0.0)  # hold at the pressure the wheel has: none yet
-    # hysteresis: a dumping wheel keeps dumping above slip_release, holds below it
-    abs_(np.full(3, 5e6), np.array([-0.02, -0.15, -0.15]), 20.0)
+    # hysteresis: slowly recovering (0.30 -> 0.28, look-ahead 0.28 - 0.03 * 2 = 0.22 > slip_release)
+    abs_(np.full(3, 5e6), np.array([-0.02, -0.15, -0.28]), 20.0)
     assert abs_.phase[2] == DUMP
-    abs_(np.full(3, 5e6), np.array([-0.02, -0.15, -0.10]), 20.0)
+    abs_(np.full(3, 5e6), np.array([-0.02, -0.15, -0.14]), 20.0)
     assert abs_.phase[2] == HOLD
+
+
+def test_look_ahead_dumps_a_wheel_that_is_locking_fast():
+    st = AbsSettings()
+    abs_ = ABS(0.01, 0.06, st, n=1)
+    abs_(np.array([5e6]), np.array([-0.07]), 20.0)
+    assert abs_.phase[0] == APPLY
+    # 0.07 -> 0.12 in 10 ms: 5 /s, look-ahead 0.12 + 0.03 * 5 = 0.27 > slip_high although b < slip_high
+    abs_(np.array([5e6]), np.array([-0.12]), 20.0)
+    assert abs_.phase[0] == DUMP
 
 
 def test_reapply_is_rate_limited_and_never_above_demand():
