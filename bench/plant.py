@@ -15,6 +15,7 @@ How the model realises the design parameters (SPEC §1) is in
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -149,6 +150,26 @@ def _check(name: str, value: float, lo: float, hi: float) -> float:
 
 
 _SIGNAL_NAMES = [s[0] for s in SIGNALS]
+# state_vector() writes the SIGNALS columns by position; this is the layout it assumes
+_LAYOUT = {
+    "t": 0,
+    "x": 1,
+    "qw": 4,
+    "wheel_px_fl": 8,
+    "wheel_qw_fl": 20,
+    "vx": 36,
+    "roll_moment_cmd": 49,
+    "brake_pressure_cmd_fl": 50,
+    "suspension_force_fl": 62,
+    "normal_load_fl": 66,
+    "slip_angle_fl": 78,
+    "wheel_speed_fl": 86,
+    "wheel_lift_fl": 94,
+    "ltr": 98,
+    "speed": 99,
+}
+if len(SIGNALS) != 100 or any(_SIGNAL_NAMES[i] != n for n, i in _LAYOUT.items()):
+    raise ImportError("bench.trace.SIGNALS changed: update Plant.state_vector to the new layout")
 
 
 class Plant:
@@ -174,6 +195,9 @@ class Plant:
     tyre : TyreParams or None
         Tyre coefficients (None: defaults with ``fz0`` = static corner loads and
         cornering stiffness Cf/2, Cr/2).
+    native : bool
+        Use the compiled fast path (:mod:`bench.native`) when it is available;
+        False forces the NumPy reference implementation (same trace, slower).
     """
 
     def __init__(
@@ -186,6 +210,7 @@ class Plant:
         payload_kg: float = 0.0,
         physics_dt: float = 0.001,
         tyre: TyreParams | None = None,
+        native: bool = True,
     ) -> None:
         self.vehicle = vehicle
         self.mu = _check("mu", mu, 0.05, 2.0)
@@ -227,8 +252,10 @@ class Plant:
             )
         )
         self._vmin = self.tyres.params.v_min
+        self._native = self._setup_native() if native else None
         self._handwheel = 0.0
-        self._last = Commands.zero()
+        self._last = None
+        self.apply(Commands.zero())
         self._settle()
 
     # ------------------------------------------------------------------ build
@@ -304,15 +331,49 @@ class Plant:
         self._kappa = np.zeros(4)
         self._alpha = np.zeros(4)
         self._travel0 = np.zeros(4)
+        self._R9 = np.empty(9)
+        self._ipos_t = tuple(float(x) for x in self._ipos)
+        self._kin = None
+        self._kin_time = None
+        self._vec = np.empty(len(SIGNALS))
+
+    def _setup_native(self):
+        from bench import native
+
+        lib = native.load()
+        if lib is None:
+            return None
+        c = native.SuvTyre()
+        for name in ("wheel_b", "carrier_b", "spin_dof", "touch_adr", "brake_actadr"):
+            arr = {"touch_adr": self._touch, "brake_actadr": self._brake_actadr}.get(name)
+            arr = getattr(self, "_" + name) if arr is None else arr
+            getattr(c, name)[:] = [int(x) for x in arr]
+        c.chassis = int(self._chassis)
+        c.r, c.kb, c.mu, c.vmin = self._r, self._kb, self.mu, self._vmin
+        t = self.tyres
+        c.ca_scale[:] = list(t._ca_scale)
+        c.inv_a4fz0[:] = list(t._inv_a4fz0)
+        c.inv_fz0[:] = list(t._inv_fz0)
+        p = t.params
+        for n in ("c_kappa", "cy", "ey", "cx", "ex", "dmu", "rbx1", "rbx2", "cxa", "rby1"):
+            setattr(c, n, float(getattr(p, n)))
+        c.rby2, c.cyk = float(p.rby2), float(p.cyk)
+        self._c = c
+        self._cref = ctypes.byref(c)
+        self._maddr = ctypes.c_void_p(self.model._address)
+        self._daddr = ctypes.c_void_p(self.data._address)
+        # zero-copy views of the last-step tyre outputs
+        self._cview = {
+            n: np.ctypeslib.as_array(getattr(c, n)) for n in ("fz", "fx", "fy", "kappa", "alpha")
+        }
+        return lib
 
     def _settle(self, seconds: float = 1.0) -> None:
         """Let the vehicle settle at rest, then set the entry speed (wheels spinning to match)."""
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)
-        for _ in range(int(round(seconds / self._dt))):
-            self._tyre_step()
-            mujoco.mj_step(m, d)
-        self._check_state("settling")
+        self._tyre_step()
+        self.step(int(round(seconds / self._dt)), when="settling")
         q0, v0 = self._root_qpos, self._root_dof
         d.qpos[q0 : q0 + 2] = 0.0
         d.qvel[:] = 0.0
@@ -381,15 +442,18 @@ class Plant:
         self.data.ctrl[self._steer_act] = angle_rad / self.vehicle.steering_ratio
 
     def apply(self, commands: Commands) -> None:
-        """Set brake pressure (Pa) and active-suspension force (N) demands, clipped to the limits."""
+        """Set brake pressure (Pa) and active-suspension force (N) demands, clipped to the limits.
+
+        The same :class:`Commands` object applied twice in a row is applied once
+        (the loop's ``Commands.zero()``); build a new object for new demands.
+        """
+        if commands is self._last:
+            return
         d = self.data
-        p = np.clip(commands.brake_pressure, 0.0, self.vehicle.brake_pressure_max)
-        f = np.clip(
-            commands.suspension_force,
-            -self.vehicle.suspension_force_max,
-            self.vehicle.suspension_force_max,
-        )
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(f))):
+        v = self.vehicle
+        p = np.clip(commands.brake_pressure, 0.0, v.brake_pressure_max)
+        f = np.clip(commands.suspension_force, -v.suspension_force_max, v.suspension_force_max)
+        if not math.isfinite(p.sum() + f.sum()):
             raise SimulationError("non-finite actuator command")
         d.ctrl[self._brake_act] = p
         d.ctrl[self._active_act] = f
@@ -398,6 +462,12 @@ class Plant:
     # ------------------------------------------------------------------ stepping
     def _tyre_step(self) -> None:
         """Tyre forces from the last forward pass, applied for the next step (the hot path)."""
+        if self._native is not None:
+            self._native.suv_tyre_step(self._maddr, self._daddr, self._cref)
+            v = self._cview
+            self._fz, self._fx, self._fy = v["fz"], v["fx"], v["fy"]
+            self._kappa, self._alpha = v["kappa"], v["alpha"]
+            return
         m, d = self.model, self.data
         xpos = d.xpos[self._wheel_b]
         R = d.xmat[self._carrier_b]
@@ -416,7 +486,7 @@ class Plant:
         vy = vyw * hx - vxw * hy
         kappa, alpha = slips(vx, vy, omega * self._r, self._vmin)
         # no tyre force once the wheel plane is far from upright (vehicle on its side)
-        fz = np.where(np.abs(R[:, 7]) < 0.5, fz, 0.0)
+        fz = np.where(np.abs(R[:, 7]) < 0.5, np.maximum(fz, 0.0), 0.0)
         fx, fy, slope = self.tyres.forces(fz, kappa, alpha, self.mu)
         zc = xpos[:, 2]
         f = self._xfrc
@@ -432,14 +502,25 @@ class Plant:
         m.dof_frictionloss[self._spin_dof] = self._kb * d.act[self._brake_actadr]
         self._fz, self._fx, self._fy, self._kappa, self._alpha = fz, fx, fy, kappa, alpha
 
-    def step(self, n: int = 1) -> None:
+    def step(self, n: int = 1, *, when: str | None = None) -> None:
         """Advance ``n`` physics steps (tyre forces every step); raise on MuJoCo warnings."""
         m, d = self.model, self.data
-        tyre_step, mj_step = self._tyre_step, mujoco.mj_step
-        for _ in range(n):
-            mj_step(m, d)
-            tyre_step()
-        self._check_state(f"t = {d.time:.3f} s")
+        if self._native is not None:
+            self._native.suv_step(self._maddr, self._daddr, self._cref, int(n))
+            v = self._cview
+            self._fz, self._fx, self._fy = v["fz"], v["fx"], v["fy"]
+            self._kappa, self._alpha = v["kappa"], v["alpha"]
+        else:
+            tyre_step, mj_step = self._tyre_step, mujoco.mj_step
+            for _ in range(n):
+                mj_step(m, d)
+                tyre_step()
+        self._check_state(when or f"t = {d.time:.3f} s")
+
+    @property
+    def native(self) -> bool:
+        """True if the compiled fast path is stepping this plant."""
+        return self._native is not None
 
     def _check_state(self, when: str) -> None:
         d = self.data
@@ -450,47 +531,68 @@ class Plant:
                 if w.value < len(d.warning.number) and d.warning.number[w.value] > 0
             ]
             raise SimulationError(f"MuJoCo warning(s) {', '.join(names)} at {when}")
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        # a NaN or inf anywhere makes the sum non-finite (one reduction per array)
+        if not math.isfinite(d.qpos.sum() + d.qvel.sum() + d.act.sum()):
             raise SimulationError(f"non-finite state at {when}")
 
     # ------------------------------------------------------------------ outputs
     def _kinematics(self) -> tuple:
+        """Chassis kinematics of the current state, computed once per time (cached)."""
         d = self.data
+        if self._kin_time == d.time and self._kin is not None:
+            return self._kin
         q0, v0 = self._root_qpos, self._root_dof
-        R = np.empty(9)
+        R = self._R9
         mujoco.mju_quat2Mat(R, d.qpos[q0 + 3 : q0 + 7])
-        R = R.reshape(3, 3)
-        wb = d.qvel[v0 + 3 : v0 + 6]
-        arm = R @ self._ipos
-        pos = d.qpos[q0 : q0 + 3] + arm
-        vel = d.qvel[v0 : v0 + 3] + np.cross(R @ wb, arm)
-        yaw = math.atan2(R[1, 0], R[0, 0])
-        pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
-        roll = math.atan2(R[2, 1], R[2, 2])
-        p, q, r = wb
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.tolist()
+        ix, iy, iz = self._ipos_t
+        ax = r00 * ix + r01 * iy + r02 * iz
+        ay_ = r10 * ix + r11 * iy + r12 * iz
+        az = r20 * ix + r21 * iy + r22 * iz
+        px, py, pz, *_ = d.qpos[q0 : q0 + 3].tolist()
+        vx0, vy0, vz0, p, q, r = d.qvel[v0 : v0 + 6].tolist()
+        wx = r00 * p + r01 * q + r02 * r
+        wy = r10 * p + r11 * q + r12 * r
+        wz = r20 * p + r21 * q + r22 * r
+        pos = (px + ax, py + ay_, pz + az)
+        vel = (vx0 + wy * az - wz * ay_, vy0 + wz * ax - wx * az)
+        yaw = math.atan2(r10, r00)
+        pitch = -math.asin(max(-1.0, min(1.0, r20)))
+        roll = math.atan2(r21, r22)
         sr, cr = math.sin(roll), math.cos(roll)
         cp = max(math.cos(pitch), 1e-6)
         roll_rate = p + (q * sr + r * cr) * math.tan(pitch)
         yaw_rate = (q * sr + r * cr) / cp
         cy, sy = math.cos(yaw), math.sin(yaw)
-        acc = d.xmat[self._chassis].reshape(3, 3) @ d.sensordata[self._accel]
-        acc[2] -= G
-        return pos, vel, acc, yaw, pitch, roll, roll_rate, yaw_rate, cy, sy
+        # accelerometer (site frame = chassis frame) of the last forward pass, to world
+        sx, sy_, sz = d.sensordata[self._accel].tolist()
+        M = d.xmat[self._chassis].tolist()
+        acc_x = M[0] * sx + M[1] * sy_ + M[2] * sz
+        acc_y = M[3] * sx + M[4] * sy_ + M[5] * sz
+        lon = cy * vel[0] + sy * vel[1]
+        lat = cy * vel[1] - sy * vel[0]
+        ay = cy * acc_y - sy * acc_x
+        ax_ = cy * acc_x + sy * acc_y
+        steer = 0.5 * float(d.qpos[self._steer_qpos[0]] + d.qpos[self._steer_qpos[1]])
+        speed = math.hypot(vel[0], vel[1])
+        self._kin = (pos, lon, lat, yaw, pitch, roll, roll_rate, yaw_rate, ay, ax_, steer, speed)
+        self._kin_time = d.time
+        return self._kin
 
     def measure(self) -> Measurement:
         """Readouts for a controller at the current time (SI units, ISO 8855 signs)."""
         d = self.data
-        _, vel, acc, _, _, roll, roll_rate, yaw_rate, cy, sy = self._kinematics()
+        _, lon, lat, _, _, roll, roll_rate, yaw_rate, ay, _, steer, _ = self._kinematics()
         return Measurement(
             t=d.time,
-            vx=cy * vel[0] + sy * vel[1],
-            vy=cy * vel[1] - sy * vel[0],
+            vx=lon,
+            vy=lat,
             yaw_rate=yaw_rate,
             roll=roll,
             roll_rate=roll_rate,
-            ay=cy * acc[1] - sy * acc[0],
-            steer=float(np.mean(d.qpos[self._steer_qpos])),
-            wheel_speed=d.qvel[self._spin_dof].copy(),
+            ay=ay,
+            steer=steer,
+            wheel_speed=d.qvel[self._spin_dof],
             slip_ratio=self._kappa.copy(),
             normal_load=self._fz.copy(),
         )
@@ -498,52 +600,52 @@ class Plant:
     def state_vector(self) -> np.ndarray:
         """All :data:`bench.trace.SIGNALS` columns of the current state, in that order."""
         d = self.data
-        pos, vel, acc, yaw, pitch, roll, roll_rate, yaw_rate, cy, sy = self._kinematics()
+        pos, lon, lat, yaw, pitch, roll, roll_rate, yaw_rate, ay, ax, steer, speed = (
+            self._kinematics()
+        )
         q0 = self._root_qpos
         xpos = d.xpos[self._wheel_b]
-        xquat = d.xquat[self._wheel_b]
         fz = self._fz
         left = fz[0] + fz[2]
-        right = fz[1] + fz[3]
-        tot = left + right
+        tot = left + fz[1] + fz[3]
         cmd = self._last
-        return np.concatenate(
-            (
-                (d.time, pos[0], pos[1], pos[2]),
-                d.qpos[q0 + 3 : q0 + 7],
-                xpos.T.ravel(),
-                xquat.T.ravel(),
-                (
-                    cy * vel[0] + sy * vel[1],
-                    cy * vel[1] - sy * vel[0],
-                    yaw,
-                    yaw_rate,
-                    roll,
-                    roll_rate,
-                    pitch,
-                    cy * acc[1] - sy * acc[0],
-                    cy * acc[0] + sy * acc[1],
-                    self._handwheel,
-                    float(np.mean(d.qpos[self._steer_qpos])),
-                    cmd.yaw_rate_ref,
-                    cmd.yaw_moment,
-                    cmd.roll_moment,
-                ),
-                d.ctrl[self._brake_act],
-                d.act[self._brake_actadr],
-                d.ctrl[self._active_act],
-                d.act[self._active_actadr],
-                fz,
-                self._fx,
-                self._fy,
-                self._alpha,
-                self._kappa,
-                d.qvel[self._spin_dof],
-                d.qpos[self._susp_qpos] - self._travel0,
-                np.maximum(xpos[:, 2] - self._r, 0.0),
-                ((left - right) / tot if tot > 0 else 0.0, math.hypot(vel[0], vel[1])),
-            )
+        out = self._vec
+        out[0] = d.time
+        out[1:4] = pos
+        out[4:8] = d.qpos[q0 + 3 : q0 + 7]
+        out[8:20] = xpos.T.ravel()
+        out[20:36] = d.xquat[self._wheel_b].T.ravel()
+        out[36:50] = (
+            lon,
+            lat,
+            yaw,
+            yaw_rate,
+            roll,
+            roll_rate,
+            pitch,
+            ay,
+            ax,
+            self._handwheel,
+            steer,
+            cmd.yaw_rate_ref,
+            cmd.yaw_moment,
+            cmd.roll_moment,
         )
+        out[50:54] = d.ctrl[self._brake_act]
+        out[54:58] = d.act[self._brake_actadr]
+        out[58:62] = d.ctrl[self._active_act]
+        out[62:66] = d.act[self._active_actadr]
+        out[66:70] = fz
+        out[70:74] = self._fx
+        out[74:78] = self._fy
+        out[78:82] = self._alpha
+        out[82:86] = self._kappa
+        out[86:90] = d.qvel[self._spin_dof]
+        out[90:94] = d.qpos[self._susp_qpos] - self._travel0
+        out[94:98] = np.maximum(xpos[:, 2] - self._r, 0.0)
+        out[98] = (2 * left - tot) / tot if tot > 0 else 0.0
+        out[99] = speed
+        return out
 
     def fill_row(self, row: np.ndarray, index: dict[str, int] | None = None) -> None:
         """Write the SIGNALS columns of the current state into a trace row.

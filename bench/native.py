@@ -1,0 +1,124 @@
+"""Build and load the native tyre/step fast path (``bench/native.c``) with ctypes.
+
+The C file is compiled on first use with the system C compiler against the
+headers and ``libmujoco`` shipped in the installed ``mujoco`` wheel, into a
+cache folder keyed by the source and the MuJoCo version
+(``$ROLLOVER_BENCH_CACHE`` or ``~/.cache/rollover-bench``). Without a compiler
+(or with ``ROLLOVER_BENCH_NATIVE=0``) :func:`load` returns None and the plant
+uses its NumPy implementation, which gives the same trace, only slower.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import mujoco
+
+SOURCE = Path(__file__).with_name("native.c")
+
+_D4 = ctypes.c_double * 4
+_I4 = ctypes.c_int * 4
+
+
+class SuvTyre(ctypes.Structure):
+    """Mirror of ``SuvTyre`` in native.c (indices, constants, last-step tyre outputs)."""
+
+    _fields_ = [
+        ("wheel_b", _I4),
+        ("carrier_b", _I4),
+        ("spin_dof", _I4),
+        ("touch_adr", _I4),
+        ("brake_actadr", _I4),
+        ("chassis", ctypes.c_int),
+        ("r", ctypes.c_double),
+        ("kb", ctypes.c_double),
+        ("mu", ctypes.c_double),
+        ("vmin", ctypes.c_double),
+        ("ca_scale", _D4),
+        ("inv_a4fz0", _D4),
+        ("inv_fz0", _D4),
+        *[
+            (n, ctypes.c_double)
+            for n in (
+                "c_kappa",
+                "cy",
+                "ey",
+                "cx",
+                "ex",
+                "dmu",
+                "rbx1",
+                "rbx2",
+                "cxa",
+                "rby1",
+                "rby2",
+                "cyk",
+            )
+        ],
+        ("fz", _D4),
+        ("fx", _D4),
+        ("fy", _D4),
+        ("kappa", _D4),
+        ("alpha", _D4),
+    ]
+
+
+_lib: ctypes.CDLL | None = None
+_tried = False
+
+
+def _build(out: Path) -> None:
+    pkg = Path(mujoco.__file__).parent
+    libs = sorted(pkg.glob("libmujoco.so*")) or sorted(pkg.glob("libmujoco*.dylib"))
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not libs or cc is None:
+        raise OSError("no C compiler or no libmujoco in the mujoco wheel")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
+        tmp_out = Path(tmp) / out.name
+        cmd = [
+            cc,
+            "-O2",
+            "-shared",
+            "-fPIC",
+            str(SOURCE),
+            f"-I{pkg / 'include'}",
+            str(libs[0]),
+            f"-Wl,-rpath,{pkg}",
+            "-lm",
+            "-o",
+            str(tmp_out),
+        ]
+        subprocess.run(cmd, check=True, capture_output=True)
+        os.replace(tmp_out, out)  # atomic: parallel workers may build at once
+
+
+def load() -> ctypes.CDLL | None:
+    """The compiled library (building it if needed), or None if that is not possible."""
+    global _lib, _tried
+    if _tried:
+        return _lib
+    _tried = True
+    if os.environ.get("ROLLOVER_BENCH_NATIVE", "1") == "0":
+        return None
+    key = hashlib.sha256(SOURCE.read_bytes() + mujoco.__version__.encode()).hexdigest()[:16]
+    cache = Path(os.environ.get("ROLLOVER_BENCH_CACHE", Path.home() / ".cache" / "rollover-bench"))
+    path = cache / f"native-{key}.so"
+    try:
+        if not path.exists():
+            _build(path)
+        lib = ctypes.CDLL(str(path))
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    ptr = ctypes.c_void_p
+    lib.suv_step.argtypes = [ptr, ptr, ctypes.POINTER(SuvTyre), ctypes.c_int]
+    lib.suv_step.restype = None
+    lib.suv_tyre_step.argtypes = [ptr, ptr, ctypes.POINTER(SuvTyre)]
+    lib.suv_tyre_step.restype = None
+    _lib = lib
+    return lib
