@@ -10,6 +10,7 @@ throw-away local Dask cluster (``local-dask``). No home-made scheduler.
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing
 import os
 from collections.abc import Iterator
@@ -80,7 +81,7 @@ def make_executor(
                     threads_per_worker=1,
                     processes=dask_processes,
                     dashboard_address=None,
-                    silence_logs="error",
+                    silence_logs=logging.ERROR,
                 )
             )
             client = stack.enter_context(Client(cluster))

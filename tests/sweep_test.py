@@ -283,3 +283,44 @@ def test_cli_help_runs():
         [sys.executable, "-m", "bench.sweep", "threshold", "--help"], capture_output=True
     )
     assert r.returncode == 0 and b"--cg-range" in r.stdout
+
+
+# ------------------------------------------------------------ end to end, real bench.runner.run
+
+
+def _real_sweep(scheduler, out_dir):
+    from bench.runner import run
+
+    # short runs (1.5 s of the fishhook) and a coarse lattice keep this to a few seconds
+    lat = Lattice(40, 100, 20, 5)
+    base = RunConfig(duration_s=1.5)
+    store = ResultStore(out_dir)
+    # Dask workers as processes, like a real cluster (threads of one process would share
+    # the plant's one-time native-library load; see the closing note)
+    with make_executor(2, scheduler) as ex:
+        out = drive(speed_searches(base, ["none"], lat), run, ex, store)
+    metrics = {k: r.metrics for k, r in store.results.items()}
+    return out, metrics
+
+
+def test_real_sweep_process_pool_and_dask_agree(tmp_path):
+    pool, pool_metrics = _real_sweep(None, tmp_path / "pool")
+    dask, dask_metrics = _real_sweep("local-dask", tmp_path / "dask")
+    assert pool == dask
+    assert pool_metrics == dask_metrics  # same runs, bit-identical metrics
+    assert all(o.status in ("found", "never", "below_range") for o in pool.values())
+    assert all(r.error is None for r in ResultStore(tmp_path / "pool").results.values())
+
+
+def test_cli_real_speed_sweep_json(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "bench.sweep", "speed", "--ctrl", "none", "--speed", "40:80",
+         "--step", "20", "--resolution", "10", "--duration-s", "1.0", "--jobs", "1", "--json",
+         "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert set(out) == {"none"} and "rollover_speed_kmh" in out["none"] and out["none"]["runs"] >= 3
+    rows = (tmp_path / "runs.csv").read_text().splitlines()
+    assert len(rows) == out["none"]["runs"] + 1 and "peak_roll_deg" in rows[0]
