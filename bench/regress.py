@@ -40,10 +40,11 @@ from bench.sweep import (
 BASELINE = Path(__file__).with_name("baseline.json")
 
 DEFAULT_SETTINGS = {
-    "base_config": RunConfig(scenario="fishhook", mu=1.1, duration_s=6.0).as_dict(),
+    # the sweeps' own run: the 221-deg fixed fishhook on mu 1.1, full scenario length
+    "base_config": RunConfig(scenario="fishhook", mu=1.1).as_dict(),
     "controllers": ["none", "h2", "proposed"],
     "speed_lattice": {"lo": 30.0, "hi": 160.0, "step": 10.0, "resolution": 0.5},
-    "threshold_points": [["none", 60.0], ["h2", 80.0], ["proposed", 80.0]],
+    "threshold_points": [[c, v] for v in (80.0, 100.0) for c in ("none", "h2", "proposed")],
     "cg_lattice": {"lo": 0.4, "hi": 1.0, "step": 0.05, "resolution": 0.005},
     "criterion": "rolled_over",
     "tolerance": {"speed_kmh": 1.0, "cg_height_m": 0.010},

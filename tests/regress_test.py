@@ -61,7 +61,7 @@ def test_update_then_check(tmp_path, capsys):
     full_runs = doc["measured"]["runs"]
 
     rc, out, err = _run(["--baseline", str(path), "--run-fn", "regress_test:fake"], capsys)
-    assert rc == 0 and "FAIL" not in out and out.count(" ok") == 6
+    assert rc == 0 and "FAIL" not in out and out.count(" ok") == 9
     runs = int(err.split()[0])
     assert runs < full_runs / 2  # starting from the baseline is much cheaper than the scan
 
@@ -84,7 +84,7 @@ def test_json_rows(tmp_path, capsys):
     _run(["--baseline", str(path), "--update", "--run-fn", "regress_test:fake"], capsys)
     rc, out, _ = _run(["--baseline", str(path), "--json", "--run-fn", "regress_test:fake"], capsys)
     rows = json.loads(out)
-    assert rc == 0 and len(rows) == 6 and all(r["ok"] for r in rows)
+    assert rc == 0 and len(rows) == 9 and all(r["ok"] for r in rows)
     assert all(r["diff"] == 0 for r in rows)
 
 
