@@ -296,18 +296,31 @@ def run(
     return RunResult(config, m, log=path, wall_time_s=time.perf_counter() - t0)
 
 
+SIS_SPEED_KMH = 80.0
+"""Speed of the slowly-increasing-steer test, km/h (NHTSA: 50 mph, whatever the fishhook's speed)."""
+
+
 def auto_amplitude_deg(config: RunConfig) -> float:
     """Fishhook amplitude from a slowly-increasing-steer test on this config's plant, deg.
 
-    6.5 x the handwheel angle at 0.3 g (NHTSA, SPEC §5), SIS at the config's
-    speed, CG height, mu and parameter set; see :mod:`bench.sis`.
+    6.5 x the handwheel angle at 0.3 g (NHTSA, SPEC §5): the SIS
+    (``scenarios.SlowlyIncreasingSteer``, 13.5 deg/s, in the config's
+    direction) is run uncontrolled at 80 km/h (:data:`SIS_SPEED_KMH`) on the
+    plant of the config's parameter set, CG height, payload and mu, and the
+    angle read off its trace by ``scenarios.handwheel_at_0p3g_deg``.
     """
-    from bench import sis
+    import scenarios
+    from bench.loop import simulate
     from models.params import load_vehicle
 
     try:
         vehicle = load_vehicle(config.params)
     except ValueError as e:
         raise _config_error(e) from None
-    plant = _plant(config, vehicle)
-    return float(sis.fishhook_amplitude_deg(plant))
+    plant = _plant(config.replace(speed_kmh=SIS_SPEED_KMH), vehicle)
+    sis = scenarios.make("sis", direction=config.direction)
+    trace = simulate(plant, sis, control_dt=_control_dt(config, plant.physics_dt))
+    try:
+        return float(scenarios.fishhook_amplitude_deg(scenarios.handwheel_at_0p3g_deg(trace)))
+    except ValueError as e:
+        raise _config_error(e) from None
