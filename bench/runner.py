@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.config import ConfigError, RunConfig, RunResult
+from bench.trace import Trace
 
 __all__ = [
     "ABS_ENABLED",
@@ -36,6 +37,7 @@ __all__ = [
     "control_metrics",
     "events_of",
     "run",
+    "run_with_trace",
 ]
 
 ABS_ENABLED = True
@@ -231,7 +233,17 @@ def run(
     log: str | Path | None = None,
     meta_extra: dict | None = None,
 ) -> RunResult:
-    """Run one closed-loop simulation.
+    """Run one closed-loop simulation (:func:`run_with_trace` without the trace)."""
+    return run_with_trace(config, log=log, meta_extra=meta_extra)[0]
+
+
+def run_with_trace(
+    config: RunConfig,
+    *,
+    log: str | Path | None = None,
+    meta_extra: dict | None = None,
+) -> tuple[RunResult, Trace]:
+    """Run one closed-loop simulation; return its result and its trace.
 
     Parameters
     ----------
@@ -247,6 +259,8 @@ def run(
     RunResult
         Config, metrics (:func:`bench.metrics.metrics` + :func:`control_metrics`),
         the log's path, the wall time.
+    Trace
+        The run's trace (:data:`bench.trace.SIGNALS` columns at control rate).
 
     Raises
     ------
@@ -293,7 +307,7 @@ def run(
             "summary.json": json.dumps(summary, indent=2, allow_nan=True),
         }
         path = str(sink.close(summary=summary, events=events_of(m), attachments=attachments))
-    return RunResult(config, m, log=path, wall_time_s=time.perf_counter() - t0)
+    return RunResult(config, m, log=path, wall_time_s=time.perf_counter() - t0), trace
 
 
 SIS_SPEED_KMH = 80.0
