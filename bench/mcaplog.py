@@ -33,6 +33,7 @@ with the exact float64 values.
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import io
 import json
 import math
@@ -63,9 +64,9 @@ from mcap.records import (
     Metadata,
     Schema,
 )
-from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
+from bench.mcapfile import McapFile, TransformsEncoder, message_block
 from bench.trace import CORNERS, SIGNALS, Trace
 
 FORMAT_VERSION = 1
@@ -236,15 +237,23 @@ def git_revision(repo: Path | None = None) -> str | None:
         return None
 
 
-def environment_meta() -> dict[str, object]:
-    """Facts about the software that made a run: package versions and git revision."""
+@functools.lru_cache(maxsize=1)
+def _environment() -> str:
     versions = {"python": sys.version.split()[0]}
     for p in _PACKAGES:
         try:
             versions[p] = _importlib_metadata.version(p)
         except _importlib_metadata.PackageNotFoundError:
             pass
-    return {"package_versions": versions, "git_revision": git_revision()}
+    return json.dumps({"package_versions": versions, "git_revision": git_revision()})
+
+
+def environment_meta() -> dict[str, object]:
+    """Facts about the software that made a run: package versions and git revision.
+
+    Found once per process (a sweep worker pays the ``git`` calls once).
+    """
+    return json.loads(_environment())
 
 
 def default_log_path(scenario: str, controller: str, runs_dir: str | Path = "runs") -> Path:
@@ -296,20 +305,21 @@ class McapSink:
 
     Writes to ``<path>.part``; :meth:`close` finishes the file and renames it
     to ``path`` (atomic), :meth:`abort` keeps what was written as
-    ``<stem>.partial.mcap``. A chunk is finished every ``chunk_rows`` rows, so
-    a process killed mid-run leaves a ``.part`` file that :func:`read_trace`
+    ``<stem>.partial.mcap``. Rows are buffered and written as one chunk every
+    ``chunk_rows`` rows (encoded in a batch: see :mod:`bench.mcapfile`), so a
+    process killed mid-run leaves a ``.part`` file that :func:`read_trace`
     reads up to the last complete chunk.
 
     Parameters
     ----------
     path : str or Path
-        Final file name (parent folders are created).
+        Final file name, ``*.mcap`` (parent folders are created).
     meta : dict
         JSON-able facts about the run (scenario, parameters, controller, gains,
         design cost table, ...). Package versions and the git revision are added
         unless ``meta`` already has ``package_versions`` / ``git_revision``.
     chunk_rows : int
-        Rows per chunk (at 100 Hz, 100 rows = 1 s of run lost at most on a kill).
+        Rows per chunk (at 100 Hz, 100 rows: at most 1 s of run lost on a kill).
     start_time_ns : int, optional
         Wall-clock time of t = 0, ns since the Unix epoch (default: now). MCAP
         log times are ``start_time_ns + t``; the trace's ``t`` is stored exactly.
@@ -326,10 +336,10 @@ class McapSink:
         self.path = Path(path)
         if self.path.suffix != ".mcap":
             raise LogError(f"log file name must end in .mcap, got '{self.path}'")
-        if chunk_rows < 1:
-            raise LogError(f"chunk_rows must be >= 1, got {chunk_rows}")
+        if isinstance(chunk_rows, bool) or not isinstance(chunk_rows, int) or chunk_rows < 1:
+            raise LogError(f"chunk_rows must be an integer >= 1, got {chunk_rows!r}")
         self.part_path = _part_path(self.path)
-        self.chunk_rows = int(chunk_rows)
+        self.chunk_rows = chunk_rows
         self.start_time_ns = time.time_ns() if start_time_ns is None else int(start_time_ns)
         meta = dict(meta or {})
         for k, v in environment_meta().items():
@@ -340,8 +350,7 @@ class McapSink:
             self._file = open(self.part_path, "wb")  # noqa: SIM115 (closed in close/abort)
         except OSError as e:
             raise LogError(f"cannot write log '{self.path}': {e.strerror}") from None
-        self._w = Writer(self._file, chunk_size=4 * 1024 * 1024, compression=CompressionType.ZSTD)
-        self._w.start(profile="", library=f"rollover-bench mcaplog/{FORMAT_VERSION}")
+        self._w = McapFile(self._file, f"rollover-bench mcaplog/{FORMAT_VERSION}")
         self._w.add_metadata(
             META_LOG,
             {
@@ -355,7 +364,8 @@ class McapSink:
         self._w.add_metadata(META_RUN, run_record)
         self._file.flush()
         self._names: list[str] | None = None
-        self._rows = 0
+        self._rows = 0  # rows written to chunks
+        self._k = 0  # rows buffered
         self._done = False
 
     # -- first row: schema, channels, layout
@@ -365,18 +375,18 @@ class McapSink:
             raise LogError(f"signals without a unit: {', '.join(missing[:5])}")
         if "t" not in names:
             raise LogError("the signals need a time column 't'")
-        self._names = list(names)
-        fds = signal_descriptor_set(self._names)
+        names = list(names)
+        fds = signal_descriptor_set(names)
         sid = self._w.register_schema(SIGNAL_SCHEMA, "protobuf", fds.SerializeToString())
         self._sig_ch = self._w.register_channel(SIGNAL_TOPIC, "protobuf", sid)
-        self._w.add_metadata(META_UNITS, {n: str(units[n]) for n in self._names})
-        self._w.add_metadata(META_DESCRIPTIONS, {n: _DESCRIPTIONS.get(n, "") for n in self._names})
-        self._rec = np.zeros(len(self._names), dtype=_row_dtype())
-        self._rec["tag"] = _tags(FIRST_FIELD + np.arange(len(self._names)))
-        self._values = self._rec["v"]
-        self._it = self._names.index("t")
+        self._w.add_metadata(META_UNITS, {n: str(units[n]) for n in names})
+        self._w.add_metadata(META_DESCRIPTIONS, {n: _DESCRIPTIONS.get(n, "") for n in names})
+        self._buf = np.empty((self.chunk_rows, len(names)))
+        self._rec = np.zeros((self.chunk_rows, len(names)), dtype=_row_dtype())
+        self._rec["tag"] = _tags(FIRST_FIELD + np.arange(len(names)))
+        self._it = names.index("t")
         # poses: chassis and each wheel whose seven columns are all present
-        idx = {n: i for i, n in enumerate(self._names)}
+        idx = {n: i for i, n in enumerate(names)}
         frames = []
         if all(c in idx for c in POSE_COLUMNS):
             frames.append((CHASSIS_FRAME, [idx[c] for c in POSE_COLUMNS]))
@@ -384,18 +394,16 @@ class McapSink:
             cols = [f"wheel_{k}_{c}" for k in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
             if all(k in idx for k in cols):
                 frames.append((wheel_frame(c), [idx[k] for k in cols]))
-        self._tf_msg = None
+        self._tf = None
         if frames:
             fds_tf = build_file_descriptor_set(FrameTransforms)
             tid = self._w.register_schema(
                 FrameTransforms.DESCRIPTOR.full_name, "protobuf", fds_tf.SerializeToString()
             )
             self._tf_ch = self._w.register_channel(TF_TOPIC, "protobuf", tid)
-            self._tf_msg = FrameTransforms()
-            self._tf_parts = []
-            for child, cols in frames:
-                ft = self._tf_msg.transforms.add(parent_frame_id=WORLD_FRAME, child_frame_id=child)
-                self._tf_parts.append((ft.timestamp, ft.translation, ft.rotation, cols))
+            self._tf = TransformsEncoder(frames, WORLD_FRAME)
+        self._file.flush()
+        self._names = names
 
     def write_row(self, names: list[str], units: Mapping[str, str], row: np.ndarray) -> None:
         """Log one control step.
@@ -413,35 +421,41 @@ class McapSink:
         if self._done:
             raise LogError("write_row on a closed log")
         if self._names is None:
-            self._setup(list(names), units)
-        values = self._values
-        values[:] = row
-        t = float(values[self._it])
-        if not math.isfinite(t):
-            raise LogError(f"row {self._rows}: time t is {t}")
-        ns = self.start_time_ns + round(t * 1e9)
-        self._w.add_message(self._sig_ch, ns, self._rec.tobytes(), ns, self._rows)
-        if self._tf_msg is not None:
-            sec, nsec = divmod(ns, 1_000_000_000)
-            for ts, tr, rot, (i0, i1, i2, i3, i4, i5, i6) in self._tf_parts:
-                ts.seconds = sec
-                ts.nanos = nsec
-                tr.x = values[i0]
-                tr.y = values[i1]
-                tr.z = values[i2]
-                rot.w = values[i3]
-                rot.x = values[i4]
-                rot.y = values[i5]
-                rot.z = values[i6]
-            self._w.add_message(self._tf_ch, ns, self._tf_msg.SerializeToString(), ns, self._rows)
-        self._rows += 1
-        if self._rows % self.chunk_rows == 0:
-            self._w.flush()  # finishes the chunk and flushes the file: a kill keeps it
+            self._setup(names, units)
+        r = self._buf[self._k]
+        r[:] = row
+        t = r[self._it]
+        if not -1e9 < t < 1e9:  # also false for NaN
+            raise LogError(f"row {self._rows + self._k}: time t = {t} s")
+        self._k += 1
+        if self._k == self.chunk_rows:
+            self._flush_rows()
+
+    def _flush_rows(self) -> None:
+        k = self._k
+        if k == 0:
+            return
+        rows = self._buf[:k]
+        ns = self.start_time_ns + np.rint(rows[:, self._it] * 1e9).astype(np.int64)
+        seq = np.arange(self._rows, self._rows + k, dtype=np.int64)
+        rec = self._rec[:k]
+        rec["v"] = rows
+        payload = rec.view(np.uint8).reshape(k, -1)
+        blocks = [
+            (self._sig_ch, ns, *message_block(self._sig_ch, ns, seq, [(np.arange(k), payload)]))
+        ]
+        if self._tf is not None:
+            blocks.append(
+                (self._tf_ch, ns, *message_block(self._tf_ch, ns, seq, self._tf.encode(rows, ns)))
+            )
+        self._w.write_chunk(blocks)
+        self._rows += k
+        self._k = 0
 
     @property
     def rows(self) -> int:
-        """Rows written so far."""
-        return self._rows
+        """Rows logged so far (written or buffered)."""
+        return self._rows + self._k
 
     def _write_events(self, events: Iterable[Mapping[str, object]]) -> None:
         events = list(events)
@@ -450,6 +464,7 @@ class McapSink:
         fds = build_file_descriptor_set(Log)
         sid = self._w.register_schema(Log.DESCRIPTOR.full_name, "protobuf", fds.SerializeToString())
         ch = self._w.register_channel(EVENT_TOPIC, "protobuf", sid)
+        lt, groups = [], []
         for k, ev in enumerate(events):
             try:
                 t = float(ev["t"])
@@ -466,28 +481,30 @@ class McapSink:
                 file=json.dumps({"t": t, "kind": kind}),
             )
             msg.timestamp.FromNanoseconds(ns)
-            self._w.add_message(ch, ns, msg.SerializeToString(), ns, k)
+            lt.append(ns)
+            groups.append((np.array([k]), np.frombuffer(msg.SerializeToString(), np.uint8)[None]))
+        lt = np.array(lt, dtype=np.int64)
+        recs, pos = message_block(ch, lt, np.arange(len(lt)), groups)
+        self._w.write_chunk([(ch, lt, recs, pos)])
 
     def _finish(
         self,
         summary: Mapping[str, object] | None,
         events: Iterable[Mapping[str, object]],
         attachments: Mapping[str, bytes] | None,
-        extra: Mapping[str, Mapping[str, str]] = {},
+        extra: Mapping[str, Mapping[str, str]] | None = None,
     ) -> None:
-        self._w.flush()
+        self._flush_rows()
         self._write_events(events)
         for name, data in (attachments or {}).items():
             if isinstance(data, str):
                 data = data.encode()
-            ns = time.time_ns()
-            self._w.add_attachment(ns, ns, str(name), _media_type(str(name)), bytes(data))
+            self._w.add_attachment(str(name), _media_type(str(name)), bytes(data), time.time_ns())
         if summary is not None:
             self._w.add_metadata(META_SUMMARY, _encode_record(summary))
-        for name, rec in extra.items():
+        for name, rec in (extra or {}).items():
             self._w.add_metadata(name, dict(rec))
         self._w.finish()
-        self._file.flush()
         os.fsync(self._file.fileno())
         self._file.close()
         self._done = True
@@ -839,3 +856,106 @@ def read_trace(path: str | os.PathLike) -> tuple[Trace, dict]:
         "format_version": log_rec.get("format_version"),
     }
     return trace, info
+
+
+# --------------------------------------------------------------------------- cost
+
+
+def measure_cost(
+    duration_s: float = 10.0, control_hz: float = 100.0, repeats: int = 5, out: str | None = None
+) -> dict:
+    """File size and write cost of a log holding every :data:`SIGNALS` column.
+
+    Times the loop that fills a :class:`bench.trace.TraceBuilder` row per step
+    (the bare loop) against the same loop also calling :meth:`McapSink.write_row`;
+    opening and closing the sink (metadata, events, attachment, summary, fsync,
+    rename) is timed apart. Wall and CPU (``time.process_time``) times, best of
+    ``repeats``: on a loaded machine the CPU time is the fairer figure.
+
+    Returns
+    -------
+    dict
+        ``rows``, ``columns``, ``bytes`` (file size), ``row_us_wall``,
+        ``row_us_cpu`` (write_row cost per row over the bare loop, us),
+        ``bare_us_cpu``, ``open_close_ms_wall``, ``open_close_ms_cpu``,
+        ``run_ms_cpu`` (all rows + open + close, ms).
+    """
+    import tempfile
+
+    from bench.synthetic import synthetic_trace
+    from bench.trace import TraceBuilder
+
+    tr = synthetic_trace(duration_s=duration_s, control_hz=control_hz)
+    names, units = tr.names, dict(tr.units)
+    data = np.stack([tr[n] for n in names], axis=1)
+    spec = [(n, units[n]) for n in names]
+    events = [{"t": duration_s / 2, "kind": "tip_up", "text": "synthetic"}]
+    environment_meta()  # once per process, as in a sweep worker
+
+    def clocks() -> tuple[float, float]:
+        return time.perf_counter(), time.process_time()
+
+    best: dict[str, tuple[float, float]] = {}
+
+    def keep(key: str, start: tuple[float, float]) -> None:
+        w, c = clocks()
+        w, c = w - start[0], c - start[1]
+        old = best.get(key, (math.inf, math.inf))
+        best[key] = (min(old[0], w), min(old[1], c))
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(out) if out else Path(d) / "cost.mcap"
+        for _ in range(repeats):
+            tb = TraceBuilder(spec, len(data))
+            s0 = clocks()
+            for row in data:
+                tb.row()[:] = row
+            keep("bare", s0)
+            s0 = clocks()
+            sink = McapSink(path, {"scenario": "synthetic", "controller": "none"})
+            keep("open", s0)
+            tb = TraceBuilder(spec, len(data))
+            s0 = clocks()
+            for row in data:
+                r = tb.row()
+                r[:] = row
+                sink.write_row(names, units, r)
+            keep("logged", s0)
+            s0 = clocks()
+            sink.close({"rows": len(data)}, events, {"summary.json": b"{}"})
+            keep("close", s0)
+        size = path.stat().st_size
+    n = len(data)
+    return {
+        "rows": n,
+        "columns": len(names),
+        "bytes": size,
+        "row_us_wall": 1e6 * (best["logged"][0] - best["bare"][0]) / n,
+        "row_us_cpu": 1e6 * (best["logged"][1] - best["bare"][1]) / n,
+        "bare_us_cpu": 1e6 * best["bare"][1] / n,
+        "open_close_ms_wall": 1e3 * (best["open"][0] + best["close"][0]),
+        "open_close_ms_cpu": 1e3 * (best["open"][1] + best["close"][1]),
+        "run_ms_cpu": 1e3
+        * (best["logged"][1] - best["bare"][1] + best["open"][1] + best["close"][1]),
+    }
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m bench.mcaplog")
+    ap.add_argument("--measure", action="store_true", help="size and cost of a synthetic log")
+    ap.add_argument("--duration", type=float, default=10.0, help="run length, s (default 10)")
+    ap.add_argument("--rate", type=float, default=100.0, help="control rate, Hz (default 100)")
+    ap.add_argument("--out", help="keep the measured log here")
+    a = ap.parse_args()
+    if not a.measure:
+        ap.print_help()
+        sys.exit(0)
+    r = measure_cost(a.duration, a.rate, out=a.out)
+    print(
+        f"{r['rows']} rows x {r['columns']} columns: {r['bytes'] / 1e6:.2f} MB; "
+        f"write_row {r['row_us_cpu']:.1f} us/row CPU ({r['row_us_wall']:.1f} wall) over the "
+        f"bare loop ({r['bare_us_cpu']:.2f} us/row); open+close {r['open_close_ms_cpu']:.1f} ms "
+        f"CPU ({r['open_close_ms_wall']:.1f} wall); whole log {r['run_ms_cpu']:.1f} ms CPU"
+    )

@@ -94,6 +94,58 @@ def test_round_trip_exact(tmp_path):
     assert info["descriptions"]["ltr"].startswith("load-transfer ratio")
 
 
+def test_file_is_plain_mcap(tmp_path):
+    # the mcap package's own indexed reader (summary, chunk and message indexes) and
+    # Rerun's reader (embedded summary, no recovery) must accept the file as written
+    import rerun.chunk as rc
+    from mcap.reader import make_reader
+
+    tr = _trace(2.0)
+    p = write_trace(tmp_path / "run.mcap", tr, META, events=EVENTS, attachments={"a.txt": b"x"})
+    with open(p, "rb") as f:
+        r = make_reader(f)
+        stats = r.get_summary().statistics
+        msgs = list(r.iter_messages(topics=["/signals"]))
+        n_att = len(list(r.iter_attachments()))
+        names = [m.name for m in r.iter_metadata()]
+    assert stats.message_count == 2 * len(tr) + len(EVENTS)
+    assert stats.chunk_count == -(-len(tr) // 100) + 1  # row chunks of 100, one event chunk
+    assert len(msgs) == len(tr) and n_att == 1
+    times = [m[2].log_time for m in msgs]
+    assert times == sorted(times)
+    assert {"rollover_bench.run", "rollover_bench.units"} <= set(names)
+    info = rc.McapReader(p).info()
+    assert info.summary_source == "embedded" and info.message_count == stats.message_count
+
+
+def test_transforms_encoder_matches_protobuf():
+    # hand-made wire bytes decoded by the Protobuf library give the row's values exactly,
+    # across timestamps whose varints have different lengths
+    from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+
+    from bench.mcapfile import TransformsEncoder
+
+    tr = _trace(1.0)
+    idx = {n: i for i, n in enumerate(tr.names)}
+    pose = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+    wheel = [f"wheel_{k}_rl" for k in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
+    enc = TransformsEncoder(
+        [("chassis", [idx[c] for c in pose]), ("wheel_rl", [idx[c] for c in wheel])]
+    )
+    rows = np.stack([tr[n] for n in tr.names], axis=1)[:6]
+    ns = np.array([0, 5, 200, 10**9, 1797123997736696012, 1797123997000000000])
+    for rows_g, payload in enc.encode(rows, ns):
+        for j, i in enumerate(rows_g):
+            m = FrameTransforms.FromString(payload[j].tobytes())
+            assert [f.child_frame_id for f in m.transforms] == ["chassis", "wheel_rl"]
+            for f, cols in zip(m.transforms, (pose, wheel), strict=True):
+                assert f.parent_frame_id == "world"
+                assert f.timestamp.ToNanoseconds() == ns[i]
+                got = [f.translation.x, f.translation.y, f.translation.z]
+                got += [f.rotation.w, f.rotation.x, f.rotation.y, f.rotation.z]
+                assert got == [rows[i, idx[c]] for c in cols]
+
+
 def test_schema_follows_catalogue():
     names = [n for n, _, _ in SIGNALS]
     fds = mcaplog.signal_descriptor_set(names)
@@ -286,7 +338,7 @@ def test_bad_input_one_line(tmp_path):
     with pytest.raises(LogError, match="cannot be stored as JSON"):
         McapSink(tmp_path / "run.mcap", {"x": object()})
     sink = McapSink(tmp_path / "run.mcap", {})
-    with pytest.raises(LogError, match="time t is nan"):
+    with pytest.raises(LogError, match=r"row 0: time t = nan"):
         sink.write_row(["t", "x"], {"t": "s", "x": "m"}, np.array([np.nan, 1.0]))
     sink.abort("test")
 
