@@ -335,7 +335,14 @@ def blueprint(prefixes: Sequence[str]):
         contents = [f"/{p}/plots/{leaf}" for p in prefixes for leaf, *_ in series]
         panels.append(rrb.TimeSeriesView(name=title, origin="/", contents=contents))
     left = rrb.Vertical(
-        rrb.Spatial3DView(name="vehicle", origin="/", contents=scene),
+        rrb.Spatial3DView(
+            name="vehicle",
+            origin="/",
+            contents=scene,
+            eye_controls=rrb.EyeControls3D(
+                kind="Orbital", eye_up=[0, 0, 1], tracking_entity=f"/{prefixes[0]}/vehicle"
+            ),
+        ),
         rrb.Tabs(
             rrb.TextLogView(name="events", origin="/", contents=[f"/{p}/events" for p in prefixes]),
             *[rrb.TextDocumentView(name=f"{p} run", origin=f"/{p}/info") for p in prefixes],
@@ -396,7 +403,8 @@ def build_recording(
     -------
     dict
         ``prefixes`` (entity prefix per run), ``truncated`` (list of bool),
-        ``recording`` (the ``rerun.RecordingStream``), ``url`` (with ``serve``).
+        ``recording`` (the ``rerun.RecordingStream``), ``memory`` (a
+        ``rerun.MemoryRecording`` when no output was asked for), ``url`` (with ``serve``).
     """
     runs = load_runs(paths)
     import rerun as rr
@@ -405,7 +413,7 @@ def build_recording(
     bp = blueprint(prefixes)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
     sinks = []
-    url = None
+    url = memory = None
     if save is not None:
         save = Path(save)
         if save.suffix != ".rrd":
@@ -424,7 +432,7 @@ def build_recording(
     if sinks:
         rec.set_sinks(*sinks, default_blueprint=bp)
     else:
-        rec.memory_recording()  # nothing requested: build in memory (for callers and tests)
+        memory = rec.memory_recording()  # nothing requested: build in memory (for callers)
     rec.send_recording_name(" vs ".join(prefixes))
     _road(rec, rr, [r[2] for r in runs])
     for k, (prefix, path, trace, info) in enumerate(runs):
@@ -444,6 +452,7 @@ def build_recording(
         "prefixes": prefixes,
         "truncated": [r[3]["truncated"] for r in runs],
         "recording": rec,
+        "memory": memory,
         "url": url,
     }
 
