@@ -115,6 +115,28 @@ def git_commit() -> str | None:
     return r.stdout.strip() or None
 
 
+def with_reference(trace, vehicle_set: str):
+    """The trace with ``yaw_rate_ref`` filled from the reference model (Eq. 6-7) where it is NaN.
+
+    An uncontrolled run has no reference yaw rate; Fig. 11(c) shows its yaw-rate
+    error against the same reference model the controllers track, run here on
+    the trace's own speed and road-wheel angle.
+    """
+    import numpy as np
+
+    from bench.trace import Trace
+    from controllers.runtime import ReferenceYaw
+    from models.params import load_vehicle
+
+    if len(trace) < 2 or not np.all(np.isnan(trace["yaw_rate_ref"])):
+        return trace
+    ref = ReferenceYaw(load_vehicle(vehicle_set), float(trace.t[1] - trace.t[0]))
+    r_d = np.array([ref.step(vx, d) for vx, d in zip(trace["vx"], trace["steer"], strict=True)])
+    cols = dict(trace.columns)
+    cols["yaw_rate_ref"] = r_d
+    return Trace(cols, dict(trace.units), dict(trace.meta))
+
+
 def _pct(new: float | None, old: float | None) -> float | None:
     if new is None or old is None or old == 0:
         return None
@@ -348,7 +370,7 @@ def make_report(args) -> dict:
         doc["errors"].update({f"sensitivity {k}": v for k, v in errs.items()})
         doc["timing"]["time-history runs (s)"] = round(time.perf_counter() - t0, 1)
         if traces:
-            ordered = {c: traces[c] for c in ctrls if c in traces}
+            ordered = {c: with_reference(traces[c], args.params) for c in ctrls if c in traces}
             for name, fn, what in (
                 ("fig11_responses.png", figures.fig_responses, "Fig. 11 responses"),
                 ("fig12_moments.png", figures.fig_moments, "Fig. 12 control inputs"),
