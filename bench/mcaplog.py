@@ -34,16 +34,13 @@ from __future__ import annotations
 
 import datetime as _dt
 import functools
-import io
 import json
 import math
 import os
 import re
-import struct
 import subprocess
 import sys
 import time
-import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from importlib import metadata as _importlib_metadata
 from pathlib import Path
@@ -52,21 +49,14 @@ import numpy as np
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-from mcap.data_stream import ReadDataStream
-from mcap.opcode import Opcode
 from mcap.records import (
-    Attachment,
     Channel,
-    Chunk,
-    Footer,
-    Header,
     Message,
-    Metadata,
     Schema,
 )
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from bench.mcapfile import McapFile, TransformsEncoder, message_block
+from bench.mcapfile import LogError, McapFile, TransformsEncoder, message_block, scan
 from bench.trace import CORNERS, SIGNALS, Trace
 
 FORMAT_VERSION = 1
@@ -108,10 +98,6 @@ _PACKAGES = (
     "foxglove-schemas-protobuf",
     "rerun-sdk",
 )
-
-
-class LogError(ValueError):
-    """A run log that cannot be read or written (not MCAP, corrupt, not a bench log, bad input)."""
 
 
 def wheel_frame(corner: str) -> str:
@@ -600,115 +586,6 @@ def write_trace(
 # --------------------------------------------------------------------------- reading
 
 
-_READERS = {
-    Opcode.SCHEMA: Schema,
-    Opcode.CHANNEL: Channel,
-    Opcode.METADATA: Metadata,
-    Opcode.ATTACHMENT: Attachment,
-    Opcode.HEADER: Header,
-    Opcode.FOOTER: Footer,
-}
-
-
-def _parse(cls, body: bytes):
-    if cls is Message:
-        return Message.read(ReadDataStream(io.BytesIO(body)), len(body))
-    return cls.read(ReadDataStream(io.BytesIO(body)))
-
-
-def _scan(buf: bytes, where: str) -> dict:
-    """Walk the records of an MCAP image; stop at the first incomplete record."""
-    if buf[:8] != _MAGIC:
-        raise LogError(f"{where} is not an MCAP file")
-    out = {"schemas": {}, "channels": {}, "messages": [], "metadata": [], "attachments": []}
-    out["header"] = None
-    complete = False
-    pos, end = 8, len(buf)
-    chunks = 0
-
-    def take(rec) -> None:
-        if isinstance(rec, Schema):
-            out["schemas"][rec.id] = rec
-        elif isinstance(rec, Channel):
-            out["channels"][rec.id] = rec
-        elif isinstance(rec, Message):
-            out["messages"].append(rec)
-
-    while pos < end:
-        if pos + 9 > end:
-            break
-        opcode = buf[pos]
-        (length,) = struct.unpack_from("<Q", buf, pos + 1)
-        if pos + 9 + length > end:
-            break  # truncated record
-        body = buf[pos + 9 : pos + 9 + length]
-        try:
-            if opcode == Opcode.CHUNK:
-                chunk = _parse(Chunk, body)
-                inner = _chunk_records(chunk)
-                for rec in inner:
-                    take(rec)
-                chunks += 1
-            elif opcode == Opcode.MESSAGE:
-                take(_parse(Message, body))
-            elif opcode in _READERS:
-                rec = _parse(_READERS[opcode], body)
-                if isinstance(rec, Header):
-                    out["header"] = rec
-                elif isinstance(rec, Metadata):
-                    out["metadata"].append(rec)
-                elif isinstance(rec, Attachment):
-                    out["attachments"].append(rec)
-                elif isinstance(rec, Footer):
-                    complete = buf[pos + 9 + length : pos + 17 + length] == _MAGIC
-                    pos = end
-                    break
-                else:
-                    take(rec)
-        except LogError:
-            raise
-        except Exception as e:
-            raise LogError(f"{where} is corrupt at byte {pos}: {type(e).__name__} {e}") from None
-        pos += 9 + length
-    if out["header"] is None:
-        raise LogError(f"{where} is not a readable MCAP file (no header record)")
-    out["complete"] = complete
-    out["chunks"] = chunks
-    return out
-
-
-def _chunk_records(chunk: Chunk) -> list:
-    if chunk.compression == "zstd":
-        import zstandard
-
-        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
-    elif chunk.compression == "lz4":
-        import lz4.frame
-
-        data = lz4.frame.decompress(chunk.data)
-    elif chunk.compression == "":
-        data = chunk.data
-    else:
-        raise LogError(f"unsupported chunk compression '{chunk.compression}'")
-    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise ValueError("chunk CRC mismatch")
-    recs, pos, end = [], 0, len(data)
-    while pos < end:
-        opcode = data[pos]
-        (length,) = struct.unpack_from("<Q", data, pos + 1)
-        body = data[pos + 9 : pos + 9 + length]
-        if len(body) != length:
-            raise ValueError("record overruns its chunk")
-        if opcode == Opcode.SCHEMA:
-            recs.append(_parse(Schema, body))
-        elif opcode == Opcode.CHANNEL:
-            recs.append(_parse(Channel, body))
-        elif opcode == Opcode.MESSAGE:
-            recs.append(_parse(Message, body))
-        pos += 9 + length
-    return recs
-
-
 def _decode_signals(
     schema: Schema, msgs: list[Message], where: str
 ) -> tuple[list[str], np.ndarray]:
@@ -803,7 +680,7 @@ def read_trace(path: str | os.PathLike) -> tuple[Trace, dict]:
         raise LogError(f"no such log file: '{p}'") from None
     except OSError as e:
         raise LogError(f"cannot read '{p}': {e.strerror}") from None
-    s = _scan(buf, where)
+    s = scan(buf, where)
     meta_recs = {m.name: m.metadata for m in s["metadata"]}
     log_rec = meta_recs.get(META_LOG, {})
     by_topic: dict[str, Channel] = {c.topic: c for c in s["channels"].values()}
@@ -856,106 +733,3 @@ def read_trace(path: str | os.PathLike) -> tuple[Trace, dict]:
         "format_version": log_rec.get("format_version"),
     }
     return trace, info
-
-
-# --------------------------------------------------------------------------- cost
-
-
-def measure_cost(
-    duration_s: float = 10.0, control_hz: float = 100.0, repeats: int = 5, out: str | None = None
-) -> dict:
-    """File size and write cost of a log holding every :data:`SIGNALS` column.
-
-    Times the loop that fills a :class:`bench.trace.TraceBuilder` row per step
-    (the bare loop) against the same loop also calling :meth:`McapSink.write_row`;
-    opening and closing the sink (metadata, events, attachment, summary, fsync,
-    rename) is timed apart. Wall and CPU (``time.process_time``) times, best of
-    ``repeats``: on a loaded machine the CPU time is the fairer figure.
-
-    Returns
-    -------
-    dict
-        ``rows``, ``columns``, ``bytes`` (file size), ``row_us_wall``,
-        ``row_us_cpu`` (write_row cost per row over the bare loop, us),
-        ``bare_us_cpu``, ``open_close_ms_wall``, ``open_close_ms_cpu``,
-        ``run_ms_cpu`` (all rows + open + close, ms).
-    """
-    import tempfile
-
-    from bench.synthetic import synthetic_trace
-    from bench.trace import TraceBuilder
-
-    tr = synthetic_trace(duration_s=duration_s, control_hz=control_hz)
-    names, units = tr.names, dict(tr.units)
-    data = np.stack([tr[n] for n in names], axis=1)
-    spec = [(n, units[n]) for n in names]
-    events = [{"t": duration_s / 2, "kind": "tip_up", "text": "synthetic"}]
-    environment_meta()  # once per process, as in a sweep worker
-
-    def clocks() -> tuple[float, float]:
-        return time.perf_counter(), time.process_time()
-
-    best: dict[str, tuple[float, float]] = {}
-
-    def keep(key: str, start: tuple[float, float]) -> None:
-        w, c = clocks()
-        w, c = w - start[0], c - start[1]
-        old = best.get(key, (math.inf, math.inf))
-        best[key] = (min(old[0], w), min(old[1], c))
-
-    with tempfile.TemporaryDirectory() as d:
-        path = Path(out) if out else Path(d) / "cost.mcap"
-        for _ in range(repeats):
-            tb = TraceBuilder(spec, len(data))
-            s0 = clocks()
-            for row in data:
-                tb.row()[:] = row
-            keep("bare", s0)
-            s0 = clocks()
-            sink = McapSink(path, {"scenario": "synthetic", "controller": "none"})
-            keep("open", s0)
-            tb = TraceBuilder(spec, len(data))
-            s0 = clocks()
-            for row in data:
-                r = tb.row()
-                r[:] = row
-                sink.write_row(names, units, r)
-            keep("logged", s0)
-            s0 = clocks()
-            sink.close({"rows": len(data)}, events, {"summary.json": b"{}"})
-            keep("close", s0)
-        size = path.stat().st_size
-    n = len(data)
-    return {
-        "rows": n,
-        "columns": len(names),
-        "bytes": size,
-        "row_us_wall": 1e6 * (best["logged"][0] - best["bare"][0]) / n,
-        "row_us_cpu": 1e6 * (best["logged"][1] - best["bare"][1]) / n,
-        "bare_us_cpu": 1e6 * best["bare"][1] / n,
-        "open_close_ms_wall": 1e3 * (best["open"][0] + best["close"][0]),
-        "open_close_ms_cpu": 1e3 * (best["open"][1] + best["close"][1]),
-        "run_ms_cpu": 1e3
-        * (best["logged"][1] - best["bare"][1] + best["open"][1] + best["close"][1]),
-    }
-
-
-if __name__ == "__main__":
-    import argparse
-
-    ap = argparse.ArgumentParser(prog="python -m bench.mcaplog")
-    ap.add_argument("--measure", action="store_true", help="size and cost of a synthetic log")
-    ap.add_argument("--duration", type=float, default=10.0, help="run length, s (default 10)")
-    ap.add_argument("--rate", type=float, default=100.0, help="control rate, Hz (default 100)")
-    ap.add_argument("--out", help="keep the measured log here")
-    a = ap.parse_args()
-    if not a.measure:
-        ap.print_help()
-        sys.exit(0)
-    r = measure_cost(a.duration, a.rate, out=a.out)
-    print(
-        f"{r['rows']} rows x {r['columns']} columns: {r['bytes'] / 1e6:.2f} MB; "
-        f"write_row {r['row_us_cpu']:.1f} us/row CPU ({r['row_us_wall']:.1f} wall) over the "
-        f"bare loop ({r['bare_us_cpu']:.2f} us/row); open+close {r['open_close_ms_cpu']:.1f} ms "
-        f"CPU ({r['open_close_ms_wall']:.1f} wall); whole log {r['run_ms_cpu']:.1f} ms CPU"
-    )

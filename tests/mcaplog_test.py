@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from foxglove_schemas_protobuf.Log_pb2 import Log
+from mcap.opcode import Opcode
 from mcap_protobuf.writer import Writer as ProtobufWriter
 
 from bench import mcaplog
@@ -294,7 +295,7 @@ def test_not_mcap_missing_and_corrupt(tmp_path):
     buf = bytearray(p.read_bytes())
     # flip bytes inside the first chunk's compressed data
     pos = 8  # walk the records to the first chunk
-    while buf[pos] != mcaplog.Opcode.CHUNK:
+    while buf[pos] != Opcode.CHUNK:
         pos += 9 + int.from_bytes(buf[pos + 1 : pos + 9], "little")
     for k in range(200, 240):
         buf[pos + k] ^= 0x5A
