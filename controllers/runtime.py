@@ -29,6 +29,17 @@ Controllers by name in :data:`REGISTRY` (:func:`make` builds one):
 - ``scsw-exact``: the structured SCSW optimum (true cost minimised over K).
 
 Gains come from :func:`controllers.design.design` and its on-disk cache.
+
+Control rate: 100 Hz (``RunConfig.control_hz``), kept after measuring.
+The closed loop of the H2 gain with the 60 / 80 ms actuator lags has its
+fastest poles near 28 rad/s (4.5 Hz); on the linear design model with the
+lags and a zero-order-hold controller, the fishhook's peak roll, a_y and
+M_roll at 100 Hz are within 0.02 % and the peak M_yaw within 0.6 % of the
+continuous-time controller (50 Hz: 1.2 %, 25 Hz: 3.3 %). The ABS, which runs
+at the same rate, is the tighter constraint: on the plant's full-pressure
+stop from 80 km/h it stops in 24.7 m at 100 Hz and 24.9 m at 200 Hz but
+26.1 m (no better than locked wheels) at 50 Hz. A control call costs ~7 us,
+against ~100 us for the ten 1 ms physics steps between calls.
 """
 
 from __future__ import annotations
