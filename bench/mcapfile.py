@@ -89,7 +89,7 @@ def _varint_fixed(v: np.ndarray, length: int) -> np.ndarray:
 
 
 def message_block(
-    channel_id: int, log_time: np.ndarray, sequence: np.ndarray, groups: list
+    channel_id: int, log_time: np.ndarray, sequence: np.ndarray, runs: list
 ) -> tuple[bytes, np.ndarray]:
     """MCAP message records for one channel, in row order.
 
@@ -98,24 +98,17 @@ def message_block(
     channel_id : int
     log_time, sequence : (n,) int arrays
         Per message; publish time = log time.
-    groups : list of (rows, payload)
-        ``rows``: indices into 0..n-1; ``payload``: (len(rows), L) uint8 array of
-        the messages' bytes (one length L per group). Together the groups cover
-        every row once.
+    runs : list of (start, payload)
+        Consecutive runs of rows, in order: rows ``start .. start + len(payload)``
+        have the messages ``payload`` ((rows, L) uint8, one length L per run).
 
     Returns
     -------
     bytes, numpy.ndarray
         The records, and each message's offset within them.
     """
-    n = len(log_time)
-    sizes = np.empty(n, dtype=np.int64)
-    for rows, payload in groups:
-        sizes[rows] = _MSG_HEAD + payload.shape[1]
-    pos = np.zeros(n, dtype=np.int64)
-    np.cumsum(sizes[:-1], out=pos[1:])
-    out = np.empty(int(sizes.sum()), dtype=np.uint8)
-    for rows, payload in groups:
+    parts, pos, at = [], [], 0
+    for start, payload in runs:
         g, length = payload.shape
         dt = np.dtype(
             [
@@ -132,13 +125,16 @@ def message_block(
         rec["op"] = Opcode.MESSAGE
         rec["len"] = _MSG_HEAD - 9 + length
         rec["ch"] = channel_id
-        rec["seq"] = sequence[rows]
-        rec["lt"] = log_time[rows]
-        rec["pt"] = log_time[rows]
+        rec["seq"] = sequence[start : start + g]
+        rec["lt"] = log_time[start : start + g]
+        rec["pt"] = log_time[start : start + g]
         rec["data"] = payload
-        raw = rec.view(np.uint8).reshape(g, _MSG_HEAD + length)
-        out[pos[rows][:, None] + np.arange(_MSG_HEAD + length)] = raw
-    return out.tobytes(), pos
+        parts.append(rec.tobytes())
+        pos.append(at + np.arange(g, dtype=np.int64) * (_MSG_HEAD + length))
+        at += g * (_MSG_HEAD + length)
+    if at and sum(len(p) for p in pos) != len(log_time):
+        raise ValueError("message runs do not cover the rows")
+    return b"".join(parts), np.concatenate(pos) if pos else np.zeros(0, np.int64)
 
 
 class TransformsEncoder:
@@ -190,28 +186,31 @@ class TransformsEncoder:
             self._layouts[n_ts] = (template, vidx, tidx)
         return self._layouts[n_ts]
 
-    def encode(self, rows: np.ndarray, ns: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Encode rows (n, ncols) at times ns (n,) ns -> groups for :func:`message_block`."""
+    def encode(self, rows: np.ndarray, ns: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """Encode rows (n, ncols) at times ns (n,) -> runs for :func:`message_block`.
+
+        The timestamp's length changes only where the nanoseconds cross a power
+        of 128 (or are 0), so a chunk of rows splits into a few consecutive runs.
+        """
         vals = np.ascontiguousarray(rows[:, self.idx].reshape(len(rows), -1), dtype="<f8")
         vbytes = vals.view(np.uint8).reshape(len(rows), -1)
         sec, nsec = np.divmod(ns.astype(np.int64), 1_000_000_000)
-        ls = _varint_len(sec)
-        ln = np.where(nsec > 0, _varint_len(nsec), 0)
-        groups = []
-        for key in np.unique(ls * 16 + ln):
-            rows_g = np.flatnonzero(ls * 16 + ln == key)
-            a, b = int(key) // 16, int(key) % 16
-            g = len(rows_g)
-            ts = [np.full((g, 1), 0x08, np.uint8), _varint_fixed(sec[rows_g], a)]
+        key = _varint_len(sec) * 16 + np.where(nsec > 0, _varint_len(nsec), 0)
+        cuts = [0, *(np.flatnonzero(np.diff(key)) + 1).tolist(), len(rows)]
+        runs = []
+        for i0, i1 in zip(cuts[:-1], cuts[1:], strict=True):
+            a, b = int(key[i0]) // 16, int(key[i0]) % 16
+            g = i1 - i0
+            ts = [np.full((g, 1), 0x08, np.uint8), _varint_fixed(sec[i0:i1], a)]
             if b:
-                ts += [np.full((g, 1), 0x10, np.uint8), _varint_fixed(nsec[rows_g], b)]
+                ts += [np.full((g, 1), 0x10, np.uint8), _varint_fixed(nsec[i0:i1], b)]
             ts = np.concatenate(ts, axis=1)
             template, vidx, tidx = self._layout(ts.shape[1])
             buf = np.tile(template, (g, 1))
-            buf[:, vidx] = vbytes[rows_g]
+            buf[:, vidx] = vbytes[i0:i1]
             buf[:, tidx] = np.tile(ts, (1, len(self._heads)))
-            groups.append((rows_g, buf))
-        return groups
+            runs.append((i0, buf))
+        return runs
 
 
 class McapFile:
@@ -223,9 +222,11 @@ class McapFile:
         Written sequentially; flushed after every chunk.
     library : str
         Header ``library`` field.
+    level : int
+        zstd level (1: about half the time of level 3 for ~15 % more bytes on run logs).
     """
 
-    def __init__(self, stream: BinaryIO, library: str, level: int = 3) -> None:
+    def __init__(self, stream: BinaryIO, library: str, level: int = 1) -> None:
         self._f = stream
         self._pos = 0
         self._zstd = zstandard.ZstdCompressor(level=level)

@@ -427,9 +427,7 @@ class McapSink:
         rec = self._rec[:k]
         rec["v"] = rows
         payload = rec.view(np.uint8).reshape(k, -1)
-        blocks = [
-            (self._sig_ch, ns, *message_block(self._sig_ch, ns, seq, [(np.arange(k), payload)]))
-        ]
+        blocks = [(self._sig_ch, ns, *message_block(self._sig_ch, ns, seq, [(0, payload)]))]
         if self._tf is not None:
             blocks.append(
                 (self._tf_ch, ns, *message_block(self._tf_ch, ns, seq, self._tf.encode(rows, ns)))
@@ -468,7 +466,7 @@ class McapSink:
             )
             msg.timestamp.FromNanoseconds(ns)
             lt.append(ns)
-            groups.append((np.array([k]), np.frombuffer(msg.SerializeToString(), np.uint8)[None]))
+            groups.append((k, np.frombuffer(msg.SerializeToString(), np.uint8)[None]))
         lt = np.array(lt, dtype=np.int64)
         recs, pos = message_block(ch, lt, np.arange(len(lt)), groups)
         self._w.write_chunk([(ch, lt, recs, pos)])

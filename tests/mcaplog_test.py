@@ -135,8 +135,10 @@ def test_transforms_encoder_matches_protobuf():
     )
     rows = np.stack([tr[n] for n in tr.names], axis=1)[:6]
     ns = np.array([0, 5, 200, 10**9, 1797123997736696012, 1797123997000000000])
-    for rows_g, payload in enc.encode(rows, ns):
-        for j, i in enumerate(rows_g):
+    runs = enc.encode(rows, ns)
+    assert [start for start, _ in runs] == [0, 1, 2, 3, 4, 5]  # every timestamp length differs
+    for start, payload in runs:
+        for j, i in enumerate(range(start, start + len(payload))):
             m = FrameTransforms.FromString(payload[j].tobytes())
             assert [f.child_frame_id for f in m.transforms] == ["chassis", "wheel_rl"]
             for f, cols in zip(m.transforms, (pose, wheel), strict=True):
