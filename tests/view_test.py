@@ -94,6 +94,14 @@ def test_save_rrd_read_back(tmp_path, capsys):
         assert (f"/{p}/info", "TextDocument") in statics
     assert rows[("/none/events", "TextLog")] == 2  # tip-up and rollover
     assert rows[("/h2/events", "TextLog")] == 1
+    # the blueprint: the 3D view, the event log and every time-series panel, by name
+    names = set()
+    for bp in reader.blueprints():
+        for ch in reader.store(store=bp).stream().to_chunks():
+            rb = ch.to_record_batch()
+            if "ViewBlueprint:display_name" in rb.schema.names:
+                names.update(v[0] for v in rb.column("ViewBlueprint:display_name").to_pylist())
+    assert {"vehicle", "events", *(title for title, _ in view._PANELS)} <= names
 
 
 def test_same_controller_twice_gets_own_prefix(tmp_path):
