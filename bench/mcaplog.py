@@ -353,6 +353,7 @@ class McapSink:
         self._rows = 0  # rows written to chunks
         self._k = 0  # rows buffered
         self._done = False
+        self._aborted: Path | None = None
 
     # -- first row: schema, channels, layout
     def _setup(self, names: list[str], units: Mapping[str, str]) -> None:
@@ -516,6 +517,8 @@ class McapSink:
             The final file name.
         """
         if self._done:
+            if self._aborted is not None:
+                raise LogError(f"log was aborted; the partial file is '{self._aborted}'")
             return self.path
         try:
             self._finish(summary, events, attachments)
@@ -543,6 +546,7 @@ class McapSink:
             self._done = True
         partial = _partial_path(self.path)
         os.replace(self.part_path, partial)
+        self._aborted = partial
         print(f"run log incomplete ({reason}): partial log kept at {partial}", file=sys.stderr)
         return partial
 
@@ -573,6 +577,7 @@ def write_trace(
     data = np.stack([np.asarray(trace[n], dtype=np.float64) for n in names], axis=1)
     sink = McapSink(path, {**dict(trace.meta), **dict(meta or {})}, **sink_options)
     try:
+        sink._setup(names, trace.units)  # the schema even for an empty trace
         for row in data:
             sink.write_row(names, trace.units, row)
     except BaseException:
@@ -685,17 +690,20 @@ def read_trace(path: str | os.PathLike) -> tuple[Trace, dict]:
     topics = sorted(by_topic)
     sig = by_topic.get(SIGNAL_TOPIC)
     schema = s["schemas"].get(sig.schema_id) if sig else None
-    if sig is None or schema is None or schema.name != SIGNAL_SCHEMA:
-        if not s["complete"] and not s["channels"]:
+    if sig is None and META_LOG in meta_recs:
+        names, data = ["t"], np.zeros((0, 1))  # our log, ended before its first row
+    elif sig is None or schema is None or schema.name != SIGNAL_SCHEMA:
+        if not s["complete"] and not s["channels"] and not meta_recs:
             raise LogError(f"{where} is truncated before its first complete chunk: no rows to read")
         raise LogError(
             f"{where} is not a rollover-bench log: no {SIGNAL_TOPIC} channel of "
             f"{SIGNAL_SCHEMA} (topics: {', '.join(topics) or 'none'})"
         )
-    sig_msgs = [m for m in s["messages"] if m.channel_id == sig.id]
-    names, data = _decode_signals(schema, sig_msgs, where)
+    else:
+        sig_msgs = [m for m in s["messages"] if m.channel_id == sig.id]
+        names, data = _decode_signals(schema, sig_msgs, where)
     units_rec = meta_recs.get(META_UNITS, {})
-    units = {n: units_rec.get(n, "") for n in names}
+    units = {n: units_rec.get(n, "s" if n == "t" else "") for n in names}
     meta = _decode_record(meta_recs.get(META_RUN, {}))
     columns = {n: np.ascontiguousarray(data[:, i]) for i, n in enumerate(names)}
     if "t" not in columns:

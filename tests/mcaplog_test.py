@@ -217,6 +217,19 @@ def test_abort_keeps_partial_file(tmp_path, capsys):
     assert info["aborted"] == "plant diverged" and info["truncated"] is False
 
 
+def test_empty_logs_read_as_empty_traces(tmp_path):
+    # a run that failed before its first step, and a trace of no rows
+    sink = McapSink(tmp_path / "early.mcap", {"controller": "h2"})
+    kept = sink.abort("diverged at t = 0")
+    with pytest.raises(LogError, match="aborted"):
+        sink.close()
+    back, info = read_trace(kept)
+    assert len(back) == 0 and info["aborted"] == "diverged at t = 0"
+    empty = Trace({n: np.zeros(0) for n in ("t", "x")}, {"t": "s", "x": "m"})
+    back, info = read_trace(write_trace(tmp_path / "empty.mcap", empty, {}))
+    assert back.names == ["t", "x"] and len(back) == 0 and back.units["x"] == "m"
+
+
 def test_exception_in_with_block_aborts(tmp_path):
     tr = _trace(0.2)
     with pytest.raises(RuntimeError), McapSink(tmp_path / "run.mcap", {}) as sink:
