@@ -395,3 +395,20 @@ def test_rerun_mcap_loader_decodes_poses(tmp_path):
     )
     summary = store.summary()
     assert re.search(r"^/events rows=2 static=False .*TextLog:text", summary, re.M)
+
+
+def test_rerun_cli_checks_the_file(tmp_path):
+    # `rerun mcap check` (Rerun's structural and timeline checker) finds no issue on any topic
+    import shutil
+
+    exe = shutil.which("rerun")
+    if exe is None:
+        pytest.skip("no rerun CLI on PATH")
+    p = write_trace(tmp_path / "run.mcap", _trace(1.0), {}, events=EVENTS)
+    out = subprocess.run([exe, "mcap", "check", str(p)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    rows = {
+        m.group(2): m.group(1)
+        for m in re.finditer(r"^(\w+)\s+\d+\s+\d+\s+(/\S+)", out.stdout, re.M)
+    }
+    assert rows == {"/signals": "ok", "/tf": "ok", "/events": "ok"}, out.stdout
