@@ -24,8 +24,10 @@ Attachments
     Whatever the caller passes (the compiled MJCF, ``summary.json``, ...).
 
 A streaming :class:`McapSink` writes to ``<path>.part`` and finishes a chunk
-every ``chunk_rows`` rows, so a killed run leaves a readable prefix; only a
-finished log is renamed to its final name. :func:`read_trace` reads a log
+every ``chunk_rows`` rows (encoded as a batch by :mod:`bench.mcapfile`, ~11 us
+a row for every catalogue column), so a killed run leaves a readable prefix;
+only a finished log is renamed to its final name; a failed run's log is kept
+as ``<stem>.partial.mcap``. :func:`read_trace` reads a log
 (complete, truncated or aborted) back into a :class:`bench.trace.Trace`
 with the exact float64 values.
 """
@@ -49,11 +51,7 @@ import numpy as np
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-from mcap.records import (
-    Channel,
-    Message,
-    Schema,
-)
+from mcap.records import Channel, Message, Schema
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from bench.mcapfile import LogError, McapFile, TransformsEncoder, message_block, scan
@@ -82,7 +80,6 @@ POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 """Chassis pose columns: position (m) and orientation quaternion (w first), world frame."""
 
 _EVENT_LEVEL = {"tip_up": Log.WARNING, "rollover": Log.ERROR}
-_MAGIC = b"\x89MCAP0\r\n"
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _DESCRIPTIONS = {n: d for n, _, d in SIGNALS}
 _PACKAGES = (
