@@ -13,10 +13,10 @@
 typedef struct {
   int wheel_b[4], carrier_b[4], spin_dof[4], touch_adr[4], brake_actadr[4];
   int chassis;
-  double r, kb, mu, vmin;
+  double r, kb, mu, vmin, half_width;
   double ca_scale[4], inv_a4fz0[4], inv_fz0[4];
   double c_kappa, cy, ey, cx, ex, dmu, rbx1, rbx2, cxa, rby1, rby2, cyk;
-  double fz[4], fx[4], fy[4], kappa[4], alpha[4];
+  double fz[4], fx[4], fy[4], kappa[4], alpha[4], lift[4];
 } SuvTyre;
 
 static void tyre_step(mjModel* m, mjData* d, SuvTyre* c) {
@@ -61,18 +61,22 @@ static void tyre_step(mjModel* m, mjData* d, SuvTyre* c) {
     double g_yk = cos(c->cyk * atan(c->rby1 * cos(atan(c->rby2 * alpha)) * kappa));
     double fx = fx0 * g_xa, fy = fy0 * g_yk;
     slope = fmax(slope * g_xa, 0.0);
-    /* apply at the contact point below the wheel centre */
-    double zc = xpos[2];
+    /* apply at the lowest point of the tyre ellipsoid (semi-axes r, half width, r) */
+    double a2 = c->r * c->r, b2 = c->half_width * c->half_width;
+    double du0 = a2 * R[6], du1 = b2 * R[7], du2 = a2 * R[8];
+    double sq = sqrt(R[6] * du0 + R[7] * du1 + R[8] * du2);
+    double offx = -(R[0] * du0 + R[1] * du1 + R[2] * du2) / sq;
+    double offy = -(R[3] * du0 + R[4] * du1 + R[5] * du2) / sq;
     double* f = d->xfrc_applied + 6 * c->wheel_b[i];
     double Fx = fx * hx - fy * hy, Fy = fx * hy + fy * hx;
     f[0] = Fx;
     f[1] = Fy;
     f[2] = 0.0;
-    f[3] = zc * Fy;
-    f[4] = -zc * Fx;
-    f[5] = 0.0;
+    f[3] = sq * Fy;
+    f[4] = -sq * Fx;
+    f[5] = offx * Fy - offy * Fx;
     int dof = c->spin_dof[i];
-    double damp = zc * c->r * slope / den;
+    double damp = sq * c->r * slope / den;
     m->dof_damping[dof] = damp;
     d->qfrc_applied[dof] = damp * d->qvel[dof];
     m->dof_frictionloss[dof] = c->kb * d->act[c->brake_actadr[i]];
@@ -81,6 +85,7 @@ static void tyre_step(mjModel* m, mjData* d, SuvTyre* c) {
     c->fy[i] = fy;
     c->kappa[i] = kappa;
     c->alpha[i] = alpha;
+    c->lift[i] = fmax(xpos[2] - sq, 0.0);
   }
 }
 

@@ -40,6 +40,7 @@ class SuvTyre(ctypes.Structure):
         ("kb", ctypes.c_double),
         ("mu", ctypes.c_double),
         ("vmin", ctypes.c_double),
+        ("half_width", ctypes.c_double),
         ("ca_scale", _D4),
         ("inv_a4fz0", _D4),
         ("inv_fz0", _D4),
@@ -65,6 +66,7 @@ class SuvTyre(ctypes.Structure):
         ("fy", _D4),
         ("kappa", _D4),
         ("alpha", _D4),
+        ("lift", _D4),
     ]
 
 

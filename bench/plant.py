@@ -50,14 +50,15 @@ def _numeric(spec: mujoco.MjSpec, name: str) -> np.ndarray:
 class SuspensionDesign:
     """Suspension and mass numbers derived from a parameter set (README.md, "Derived").
 
-    All per-corner arrays are in ``CORNERS`` order; stiffnesses and damping act
-    along the slide axes, which lean by ``theta`` so that the roll centre is at
-    ``roll_centre_height`` on the centreline.
+    Each corner is a swing arm: a hinge about a longitudinal axis on the centre
+    line at ``roll_centre_height`` (so the roll axis is fixed in the body and
+    ``hs = cg_height - roll_centre_height``). Stiffnesses, damping and
+    spring references are rotational (N m/rad, N m s/rad, rad), per corner in
+    ``CORNERS`` order; a positive hinge angle is bump (compression).
     """
 
     roll_centre_height: float
-    theta: float
-    lever: float
+    arm: float
     x_sprung: float
     corner_spring: np.ndarray
     heave_spring: np.ndarray
@@ -94,11 +95,16 @@ def suspension_design(
         Mass of each wheel body and each front steering knuckle, kg.
     unsprung_izz : numpy.ndarray
         (4,) yaw inertia of each corner's unsprung bodies about their own centres, kg m^2.
+
+    Notes
+    -----
+    Body roll phi turns every swing arm by phi, so the roll stiffness and
+    damping are the sums of the four hinge rates: ``K_phi = sum k_i``,
+    ``C_phi = sum c_i``. The heave springs (tendons on ``q_left + q_right``)
+    add ride rate without roll stiffness. The vertical wheel rate of a
+    corner is its hinge rate over ``(track / 2)^2``.
     """
-    t2 = vehicle.track / 2
-    theta = math.atan(roll_centre_height / t2)
-    c = math.cos(theta)
-    lever = t2 / c  # distance roll centre -> slide axis line through the contact patch
+    arm = vehicle.track / 2
     m_u = (vehicle.m - vehicle.ms) / 4
     hub_mass = np.array([m_u - wheel_mass - knuckle_mass] * 2 + [m_u - wheel_mass] * 2)
     if np.any(hub_mass <= 0):
@@ -106,35 +112,32 @@ def suspension_design(
             f"unsprung mass per corner {m_u:.1f} kg is below the wheel+knuckle mass of the model"
         )
     x_u = np.array([vehicle.lf, vehicle.lf, -vehicle.lr, -vehicle.lr])
-    y_u = np.array([t2, -t2, t2, -t2])
+    y_u = np.array([arm, -arm, arm, -arm])
     # sprung CG placed so that the whole-vehicle CG is lf behind the front axle
     x_s = -float(np.sum(m_u * x_u)) / vehicle.ms
     L = vehicle.wheelbase
     w_sprung = vehicle.ms * G * np.array([vehicle.lr + x_s, vehicle.lf - x_s]) / L / 2
-    k_roll_axle = vehicle.K_phi * np.array([front_share, 1 - front_share])
-    k_corner = k_roll_axle / (2 * lever**2)
-    k_ride = w_sprung / G * (2 * math.pi * np.asarray(ride_frequency)) ** 2 * c * c
+    k_corner = vehicle.K_phi * np.array([front_share, 1 - front_share]) / 2
+    k_ride = w_sprung / G * (2 * math.pi * np.asarray(ride_frequency)) ** 2 * arm**2
     k_heave = (k_ride - k_corner) / 2
     if np.any(k_heave < 0):
         raise ConfigError(
             f"roll stiffness {vehicle.K_phi} N m/rad exceeds what the model's ride rates carry"
         )
-    springref_axle = -w_sprung * c / k_ride  # axial preload W cos(theta) at zero travel
+    springref_axle = -w_sprung * arm / k_ride  # hinge preload W t/2 at zero travel
     static = vehicle.m * G * np.array([vehicle.lr, vehicle.lr, vehicle.lf, vehicle.lf]) / L / 2
-    hs = vehicle.hs
-    ixx = vehicle.Ix - vehicle.ms * hs**2  # Table 1's Ix is about the roll axis
+    ixx = vehicle.Ix - vehicle.ms * vehicle.hs**2  # Table 1's Ix is about the roll axis
     izz = vehicle.Iz - vehicle.ms * x_s**2 - float(np.sum(m_u * (x_u**2 + y_u**2) + unsprung_izz))
     if ixx <= 0 or izz <= 0:
         raise ConfigError("vehicle inertias too small for the model's mass distribution")
     return SuspensionDesign(
         roll_centre_height=roll_centre_height,
-        theta=theta,
-        lever=lever,
+        arm=arm,
         x_sprung=x_s,
         corner_spring=np.repeat(k_corner, 2),
         heave_spring=k_heave,
         springref=np.repeat(springref_axle, 2),
-        damping=vehicle.C_phi / (4 * lever**2),
+        damping=vehicle.C_phi / 4,
         static_load=static,
         sprung_inertia=np.array([ixx, 0.95 * izz, izz]),
         hub_mass=hub_mass,
@@ -269,18 +272,19 @@ class Plant:
         ch.ipos = [des.x_sprung, 0.0, self._cg]
         ch.inertia = des.sprung_inertia
         spec.site("cg").pos = [des.x_sprung, 0.0, self._cg]
-        s, c = math.sin(des.theta), math.cos(des.theta)
         x = {"f": v.lf, "r": -v.lr}
         for i, corner in enumerate(CORNERS):
             side = 1.0 if corner[1] == "l" else -1.0
             spec.body(f"hub_{corner}").pos = [x[corner[0]], side * t2, r]
             spec.body(f"hub_{corner}").mass = des.hub_mass[i]
             j = spec.joint(f"susp_{corner}")
-            j.axis = [0.0, side * s, c]
+            j.pos = [0.0, -side * t2, des.roll_centre_height - r]
+            j.axis = [side, 0.0, 0.0]
             j.stiffness[0] = des.corner_spring[i]
             j.springref = des.springref[i]
             j.damping[0] = des.damping
-            spec.geom(f"tyre_{corner}").size[0] = r
+            tyre = spec.geom(f"tyre_{corner}")
+            tyre.size = [r, tyre.size[1], r]
             spec.geom(f"tyre_{corner}_visual").size[0] = r
             spec.site(f"contact_{corner}").size[0] = r + 0.02
             a = spec.actuator(f"brake_{corner}")
@@ -289,7 +293,7 @@ class Plant:
             a = spec.actuator(f"active_{corner}")
             a.dynprm[0] = v.suspension_tau
             a.ctrlrange = [-v.suspension_force_max, v.suspension_force_max]
-            a.gear[0] = -c
+            a.gear[0] = -t2  # force F at the wheel: hinge torque -F t/2 (positive F lifts)
         for k, axle in enumerate(("front", "rear")):
             t = spec.tendon(f"heave_{axle}")
             t.stiffness[0] = des.heave_spring[k]
@@ -322,6 +326,8 @@ class Plant:
         self._accel = slice(a, a + 3)
         self._ipos = m.body_ipos[self._chassis].copy()
         self._r = self.vehicle.wheel_radius
+        self._half_width = float(m.geom_size[m.geom("tyre_fl").id][1])
+        self._arm = self.design.arm
         self._kb = self.vehicle.brake_gain
         self._xfrc = np.zeros((4, 6))
         # per-wheel tyre state of the last physics step (for the trace and measure)
@@ -331,6 +337,7 @@ class Plant:
         self._kappa = np.zeros(4)
         self._alpha = np.zeros(4)
         self._travel0 = np.zeros(4)
+        self._lift = np.zeros(4)
         self._R9 = np.empty(9)
         self._ipos_t = tuple(float(x) for x in self._ipos)
         self._kin = None
@@ -350,6 +357,7 @@ class Plant:
             getattr(c, name)[:] = [int(x) for x in arr]
         c.chassis = int(self._chassis)
         c.r, c.kb, c.mu, c.vmin = self._r, self._kb, self.mu, self._vmin
+        c.half_width = self._half_width
         t = self.tyres
         c.ca_scale[:] = list(t._ca_scale)
         c.inv_a4fz0[:] = list(t._inv_a4fz0)
@@ -364,7 +372,8 @@ class Plant:
         self._daddr = ctypes.c_void_p(self.data._address)
         # zero-copy views of the last-step tyre outputs
         self._cview = {
-            n: np.ctypeslib.as_array(getattr(c, n)) for n in ("fz", "fx", "fy", "kappa", "alpha")
+            n: np.ctypeslib.as_array(getattr(c, n))
+            for n in ("fz", "fx", "fy", "kappa", "alpha", "lift")
         }
         return lib
 
@@ -466,7 +475,7 @@ class Plant:
             self._native.suv_tyre_step(self._maddr, self._daddr, self._cref)
             v = self._cview
             self._fz, self._fx, self._fy = v["fz"], v["fx"], v["fy"]
-            self._kappa, self._alpha = v["kappa"], v["alpha"]
+            self._kappa, self._alpha, self._lift = v["kappa"], v["alpha"], v["lift"]
             return
         m, d = self.model, self.data
         xpos = d.xpos[self._wheel_b]
@@ -488,18 +497,25 @@ class Plant:
         # no tyre force once the wheel plane is far from upright (vehicle on its side)
         fz = np.where(np.abs(R[:, 7]) < 0.5, np.maximum(fz, 0.0), 0.0)
         fx, fy, slope = self.tyres.forces(fz, kappa, alpha, self.mu)
-        zc = xpos[:, 2]
+        # lowest point of the tyre ellipsoid (semi-axes r, half width, r in the carrier frame)
+        a2, b2 = self._r * self._r, self._half_width * self._half_width
+        du0, du1, du2 = a2 * R[:, 6], b2 * R[:, 7], a2 * R[:, 8]
+        sq = np.sqrt(R[:, 6] * du0 + R[:, 7] * du1 + R[:, 8] * du2)
+        offx = -(R[:, 0] * du0 + R[:, 1] * du1 + R[:, 2] * du2) / sq
+        offy = -(R[:, 3] * du0 + R[:, 4] * du1 + R[:, 5] * du2) / sq
         f = self._xfrc
         f[:, 0] = fx * hx - fy * hy
         f[:, 1] = fx * hy + fy * hx
-        f[:, 3] = zc * f[:, 1]
-        f[:, 4] = -zc * f[:, 0]
+        f[:, 3] = sq * f[:, 1]
+        f[:, 4] = -sq * f[:, 0]
+        f[:, 5] = offx * f[:, 1] - offy * f[:, 0]
         d.xfrc_applied[self._wheel_b] = f
         # wheel spin: tyre torque linearised implicitly (damping D, compensated explicitly)
-        damp = zc * self._r * slope / np.maximum(np.abs(vx), self._vmin)
+        damp = sq * self._r * slope / np.maximum(np.abs(vx), self._vmin)
         m.dof_damping[self._spin_dof] = damp
         d.qfrc_applied[self._spin_dof] = damp * d.qvel[self._spin_dof]
         m.dof_frictionloss[self._spin_dof] = self._kb * d.act[self._brake_actadr]
+        self._lift = np.maximum(xpos[:, 2] - sq, 0.0)
         self._fz, self._fx, self._fy, self._kappa, self._alpha = fz, fx, fy, kappa, alpha
 
     def step(self, n: int = 1, *, when: str | None = None) -> None:
@@ -509,7 +525,7 @@ class Plant:
             self._native.suv_step(self._maddr, self._daddr, self._cref, int(n))
             v = self._cview
             self._fz, self._fx, self._fy = v["fz"], v["fx"], v["fy"]
-            self._kappa, self._alpha = v["kappa"], v["alpha"]
+            self._kappa, self._alpha, self._lift = v["kappa"], v["alpha"], v["lift"]
         else:
             tyre_step, mj_step = self._tyre_step, mujoco.mj_step
             for _ in range(n):
@@ -641,8 +657,8 @@ class Plant:
         out[78:82] = self._alpha
         out[82:86] = self._kappa
         out[86:90] = d.qvel[self._spin_dof]
-        out[90:94] = d.qpos[self._susp_qpos] - self._travel0
-        out[94:98] = np.maximum(xpos[:, 2] - self._r, 0.0)
+        out[90:94] = (d.qpos[self._susp_qpos] - self._travel0) * self._arm
+        out[94:98] = self._lift
         out[98] = (2 * left - tot) / tot if tot > 0 else 0.0
         out[99] = speed
         return out

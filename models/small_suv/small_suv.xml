@@ -8,7 +8,8 @@
 
   Frames: ISO 8855 (x forward, y left, z up). The chassis frame origin is on
   the road under the vehicle CG at static trim; the sprung-mass CG sits at
-  (x_s, 0, cg_height) in that frame.
+  (x_s, 0, cg_height) in that frame. Each corner is a swing arm hinged on the
+  centre line at the roll-centre height, so the roll axis is fixed in the body.
 -->
 <mujoco model="small_suv">
   <compiler angle="radian" autolimits="true"/>
@@ -17,8 +18,8 @@
 
   <custom>
     <!-- plant-only design numbers read by bench.plant (README.md, "Plant numbers") -->
-    <numeric name="roll_centre_height" data="0.22"/>
-    <numeric name="cg_height_default" data="0.60"/>
+    <numeric name="roll_centre_height" data="0.29"/>
+    <numeric name="cg_height_default" data="0.67"/>
     <numeric name="roll_stiffness_front_share" data="0.6"/>
     <numeric name="ride_frequency" data="1.3 1.5"/>
     <numeric name="steer_kp" data="20000"/>
@@ -31,12 +32,15 @@
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <default class="tyre">
-        <!-- frictionless normal-only contact: the Magic Formula tyre (bench.tyre) makes Fx, Fy -->
-        <geom type="sphere" size="0.35" condim="1" priority="1" solref="0.005 1" solimp="0.95 0.99 0.001" density="0"/>
+        <!-- one frictionless normal-only contact (ellipsoid: radius 0.35 m, half width 0.11 m);
+             the Magic Formula tyre (bench.tyre) makes Fx, Fy -->
+        <geom type="ellipsoid" size="0.35 0.11 0.35" condim="1" priority="1" solref="0.005 1" solimp="0.95 0.99 0.001" density="0"/>
       </default>
       <default class="suspension">
-        <!-- derived: stiffness, springref, damping; travel limits are plant numbers -->
-        <joint type="slide" range="-0.12 0.10" solreflimit="0.005 1"/>
+        <!-- swing arm about the roll axis (hinge on the centre line at roll-centre height);
+             derived: pos, stiffness, springref, damping; travel +-0.27 rad (+-0.2 m at the
+             wheel) is a plant number -->
+        <joint type="hinge" range="-0.27 0.27" solreflimit="0.005 1"/>
       </default>
       <default class="spin">
         <joint type="hinge" axis="0 1 0" damping="0" frictionloss="0"/>
@@ -50,7 +54,7 @@
         <general dyntype="filter" dynprm="0.06" gaintype="fixed" gainprm="0" biastype="none" ctrlrange="0 15e6"/>
       </default>
       <default class="active_suspension">
-        <!-- first-order lag 0.08 s; gear -cos(theta): positive force lifts the body (README.md) -->
+        <!-- first-order lag 0.08 s; gear -track/2: a force F (N) at the wheel, positive lifts the body -->
         <general dyntype="filter" dynprm="0.08" gaintype="fixed" gainprm="1" biastype="none" ctrlrange="-4000 4000"/>
       </default>
     </default>
@@ -60,13 +64,13 @@
     <body name="chassis" childclass="small_suv" pos="0 0 0">
       <freejoint name="root"/>
       <!-- derived: mass m_s, CG (x_s, 0, cg_height), inertia about the CG (README.md) -->
-      <inertial pos="0.036197 0 0.60" mass="984.6" diaginertia="299.82 966.05 1022.64"/>
+      <inertial pos="0.036197 0 0.67" mass="984.6" diaginertia="299.824 951.524 1001.604"/>
       <geom name="body_lower" type="box" size="2.05 0.85 0.30" pos="0.10 0 0.70" friction="1.1 0.005 0.0001" density="0" rgba="0.75 0.12 0.10 1"/>
       <geom name="body_upper" type="box" size="1.30 0.78 0.32" pos="-0.25 0 1.32" friction="1.1 0.005 0.0001" density="0" rgba="0.55 0.70 0.85 0.6"/>
-      <site name="cg" pos="0.036197 0 0.60" size="0.05" rgba="1 1 0 1" group="3"/>
+      <site name="cg" pos="0.036197 0 0.67" size="0.05" rgba="1 1 0 1" group="3"/>
 
       <body name="hub_fl" pos="0.88 0.75 0.35">
-        <joint name="susp_fl" class="suspension" axis="0 0.28147 0.95957" stiffness="9178.3" springref="-0.15323" damping="2496.3"/>
+        <joint name="susp_fl" class="suspension" pos="0 -0.75 -0.06" axis="1 0 0" stiffness="5607" springref="-0.196047" damping="1525"/>
         <inertial pos="0 0 0" mass="20.5" diaginertia="0.4 0.4 0.4"/>
         <body name="knuckle_fl">
           <joint name="steer_fl" class="steer"/>
@@ -82,7 +86,7 @@
       </body>
 
       <body name="hub_fr" pos="0.88 -0.75 0.35">
-        <joint name="susp_fr" class="suspension" axis="0 -0.28147 0.95957" stiffness="9178.3" springref="-0.15323" damping="2496.3"/>
+        <joint name="susp_fr" class="suspension" pos="0 0.75 -0.06" axis="-1 0 0" stiffness="5607" springref="-0.196047" damping="1525"/>
         <inertial pos="0 0 0" mass="20.5" diaginertia="0.4 0.4 0.4"/>
         <body name="knuckle_fr">
           <joint name="steer_fr" class="steer"/>
@@ -98,7 +102,7 @@
       </body>
 
       <body name="hub_rl" pos="-1.32 0.75 0.35">
-        <joint name="susp_rl" class="suspension" axis="0 0.28147 0.95957" stiffness="6118.8" springref="-0.11509" damping="2496.3"/>
+        <joint name="susp_rl" class="suspension" pos="0 -0.75 -0.06" axis="1 0 0" stiffness="3738" springref="-0.147253" damping="1525"/>
         <inertial pos="0 0 0" mass="22.5" diaginertia="0.4 0.4 0.4"/>
         <body name="wheel_rl">
           <joint name="spin_rl" class="spin"/>
@@ -110,7 +114,7 @@
       </body>
 
       <body name="hub_rr" pos="-1.32 -0.75 0.35">
-        <joint name="susp_rr" class="suspension" axis="0 -0.28147 0.95957" stiffness="6118.8" springref="-0.11509" damping="2496.3"/>
+        <joint name="susp_rr" class="suspension" pos="0 0.75 -0.06" axis="-1 0 0" stiffness="3738" springref="-0.147253" damping="1525"/>
         <inertial pos="0 0 0" mass="22.5" diaginertia="0.4 0.4 0.4"/>
         <body name="wheel_rr">
           <joint name="spin_rr" class="spin"/>
@@ -126,11 +130,11 @@
   <tendon>
     <!-- heave springs ("third springs"): act on q_left + q_right only, so they set the
          ride rate without adding roll stiffness (derived: stiffness, springlength) -->
-    <fixed name="heave_front" stiffness="4732.7" springlength="-0.30646">
+    <fixed name="heave_front" stiffness="2891.18" springlength="-0.392095">
       <joint joint="susp_fl" coef="1"/>
       <joint joint="susp_fr" coef="1"/>
     </fixed>
-    <fixed name="heave_rear" stiffness="4662.3" springlength="-0.23019">
+    <fixed name="heave_rear" stiffness="2848.18" springlength="-0.294507">
       <joint joint="susp_rl" coef="1"/>
       <joint joint="susp_rr" coef="1"/>
     </fixed>
@@ -143,10 +147,10 @@
     <general name="brake_fr" class="brake" joint="spin_fr"/>
     <general name="brake_rl" class="brake" joint="spin_rl"/>
     <general name="brake_rr" class="brake" joint="spin_rr"/>
-    <general name="active_fl" class="active_suspension" joint="susp_fl" gear="-0.95957"/>
-    <general name="active_fr" class="active_suspension" joint="susp_fr" gear="-0.95957"/>
-    <general name="active_rl" class="active_suspension" joint="susp_rl" gear="-0.95957"/>
-    <general name="active_rr" class="active_suspension" joint="susp_rr" gear="-0.95957"/>
+    <general name="active_fl" class="active_suspension" joint="susp_fl" gear="-0.75"/>
+    <general name="active_fr" class="active_suspension" joint="susp_fr" gear="-0.75"/>
+    <general name="active_rl" class="active_suspension" joint="susp_rl" gear="-0.75"/>
+    <general name="active_rr" class="active_suspension" joint="susp_rr" gear="-0.75"/>
   </actuator>
 
   <sensor>
