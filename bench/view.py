@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.mcaplog import LogError, read_trace
+from bench.mcaplog import LogError, read_trace, vehicle_geometry
 from bench.trace import CORNERS, Trace
 
 APPLICATION_ID = "rollover_bench"
@@ -74,9 +74,6 @@ _PANELS: list[tuple[str, list[tuple[str, str, float, str]]]] = [
     ("load-transfer ratio LTR [1]", [("ltr", "ltr", 1.0, "LTR")]),
 ]
 
-WHEEL_WIDTH = 0.22
-"""Drawn tyre width, m (display only)."""
-
 
 def _entity_name(s: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "_", s).strip("_") or "run"
@@ -90,48 +87,8 @@ def _shade(rgb: tuple[int, int, int], f: float) -> list[int]:
     return [int(round(255 - (255 - v) * f)) for v in rgb]
 
 
-def _quat_rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vector v (3,) by the inverse of unit quaternion q (w, x, y, z)."""
-    w, u = q[0], -q[1:]
-    t = 2 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
 def _has(trace: Trace, names: Sequence[str]) -> bool:
     return all(n in trace for n in names)
-
-
-def _geometry(trace: Trace) -> dict:
-    """Body and wheel sizes for drawing, from the wheel positions in the chassis frame at t0."""
-    g = {"length": 4.2, "width": 1.8, "height": 1.2, "radius": 0.35, "centre": [0.0, 0.0, 0.3]}
-    pose = ["x", "y", "z", "qw", "qx", "qy", "qz"]
-    wheels = [f"wheel_p{k}_{c}" for c in CORNERS for k in "xyz"]
-    if not (len(trace) and _has(trace, pose) and _has(trace, wheels)):
-        return g
-    p0 = np.array([trace[n][0] for n in pose[:3]])
-    q0 = np.array([trace[n][0] for n in pose[3:]])
-    if not (np.all(np.isfinite(p0)) and np.all(np.isfinite(q0)) and np.linalg.norm(q0) > 0):
-        return g
-    q0 = q0 / np.linalg.norm(q0)
-    local = {}
-    for c in CORNERS:
-        pw = np.array([trace[f"wheel_p{k}_{c}"][0] for k in "xyz"])
-        local[c] = _quat_rotate_inv(q0, pw - p0)
-    if not all(np.all(np.isfinite(v)) for v in local.values()):
-        return g
-    xf = 0.5 * (local["fl"][0] + local["fr"][0])
-    xr = 0.5 * (local["rl"][0] + local["rr"][0])
-    track = 0.5 * (local["fl"][1] - local["fr"][1] + local["rl"][1] - local["rr"][1])
-    zw = float(np.mean([v[2] for v in local.values()]))
-    radius = float(np.mean([trace[f"wheel_pz_{c}"][0] for c in CORNERS]))
-    if not (0.1 < radius < 1.5 and 0.5 < xf - xr < 6 and 0.5 < track < 3):
-        return g
-    g["radius"] = radius
-    g["length"] = float(xf - xr) + 1.6
-    g["width"] = float(track) + 0.1
-    g["height"] = 1.2
-    g["centre"] = [float(0.5 * (xf + xr)), 0.0, zw + 0.15 + g["height"] / 2]
-    return g
 
 
 def _info_markdown(path: str, info: dict, trace: Trace, prefix: str) -> str:
@@ -212,7 +169,7 @@ def _log_run(rec, rr, prefix: str, path: str, trace: Trace, info: dict, color) -
             )
 
     # 3D: body and wheels posed from the log, path, markers
-    g = _geometry(trace)
+    g = vehicle_geometry({n: trace[n][0] for n in trace.names} if len(trace) else {})
     pose = ["x", "y", "z", "qw", "qx", "qy", "qz"]
     if _has(trace, pose):
         xyz = np.stack([trace["x"], trace["y"], trace["z"]], axis=1)
@@ -265,7 +222,7 @@ def _log_run(rec, rr, prefix: str, path: str, trace: Trace, info: dict, color) -
         rec.log(
             f"{base}/wheel_{c}/tyre",
             rr.Cylinders3D(
-                lengths=[WHEEL_WIDTH],
+                lengths=[g["wheel_width"]],
                 radii=[g["radius"]],
                 quaternions=[rr.Quaternion(xyzw=q_tyre)],
                 colors=[(40, 40, 40)],

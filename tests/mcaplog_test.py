@@ -91,7 +91,7 @@ def test_round_trip_exact(tmp_path):
     assert info["summary"] == {"rolled_over": True, "peak_roll_deg": 93.5}
     assert [(e["t"], e["kind"]) for e in info["events"]] == [(1.25, "tip_up"), (2.5, "rollover")]
     assert info["attachments"] == {"model.xml": b"<mujoco/>", "summary.json": b"{}"}
-    assert set(info["topics"]) == {"/signals", "/tf", "/events"}
+    assert set(info["topics"]) == {"/signals", "/tf", "/scene", "/events"}
     assert info["descriptions"]["ltr"].startswith("load-transfer ratio")
 
 
@@ -109,7 +109,7 @@ def test_file_is_plain_mcap(tmp_path):
         msgs = list(r.iter_messages(topics=["/signals"]))
         n_att = len(list(r.iter_attachments()))
         names = [m.name for m in r.iter_metadata()]
-    assert stats.message_count == 2 * len(tr) + len(EVENTS)
+    assert stats.message_count == 2 * len(tr) + len(EVENTS) + 1  # + the /scene message
     assert stats.chunk_count == -(-len(tr) // 100) + 1  # row chunks of 100, one event chunk
     assert len(msgs) == len(tr) and n_att == 1
     times = [m[2].log_time for m in msgs]
@@ -147,6 +147,26 @@ def test_transforms_encoder_matches_protobuf():
                 got = [f.translation.x, f.translation.y, f.translation.z]
                 got += [f.rotation.w, f.rotation.x, f.rotation.y, f.rotation.z]
                 assert got == [rows[i, idx[c]] for c in cols]
+
+
+def test_scene_draws_the_vehicle_on_its_frames(tmp_path):
+    # one foxglove.SceneUpdate: a body box on the chassis frame, a tyre per wheel frame,
+    # sized from the synthetic car's geometry (track 1.5 m, wheelbase 2.6 m, r 0.35 m)
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+    from mcap.reader import make_reader
+
+    p = write_trace(tmp_path / "run.mcap", _trace(0.5), {})
+    with open(p, "rb") as f:
+        msgs = [m for _, _, m in make_reader(f).iter_messages(topics=["/scene"])]
+    assert len(msgs) == 1
+    up = SceneUpdate.FromString(msgs[0].data)
+    frames = {e.frame_id: e for e in up.entities}
+    assert set(frames) == {"chassis", "wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"}
+    assert all(e.frame_locked for e in up.entities)
+    cube = frames["chassis"].cubes[0]
+    np.testing.assert_allclose([cube.size.x, cube.size.y], [2.6 + 1.6, 1.5 + 0.1], atol=1e-9)
+    cyl = frames["wheel_rl"].cylinders[0]
+    np.testing.assert_allclose(cyl.size.x, 2 * 0.35, atol=1e-9)
 
 
 def test_schema_follows_catalogue():
@@ -411,4 +431,4 @@ def test_rerun_cli_checks_the_file(tmp_path):
         m.group(2): m.group(1)
         for m in re.finditer(r"^(\w+)\s+\d+\s+\d+\s+(/\S+)", out.stdout, re.M)
     }
-    assert rows == {"/signals": "ok", "/tf": "ok", "/events": "ok"}, out.stdout
+    assert rows == {"/signals": "ok", "/tf": "ok", "/scene": "ok", "/events": "ok"}, out.stdout
