@@ -147,6 +147,17 @@ def signal_descriptor_set(names: Sequence[str]) -> descriptor_pb2.FileDescriptor
     return fds
 
 
+@functools.lru_cache(maxsize=8)
+def _signal_schema(names: tuple[str, ...]) -> bytes:
+    return signal_descriptor_set(names).SerializeToString()
+
+
+@functools.lru_cache(maxsize=8)
+def _schema(message_class) -> bytes:
+    """Serialized FileDescriptorSet of a generated Protobuf class (with its dependencies)."""
+    return build_file_descriptor_set(message_class).SerializeToString()
+
+
 def _row_dtype() -> np.dtype:
     # one field on the wire: 2-byte tag (varint of number << 3 | wire type 1) + 8-byte LE double
     return np.dtype([("tag", "u1", (2,)), ("v", "<f8")])
@@ -444,8 +455,7 @@ class McapSink:
         if "t" not in names:
             raise LogError("the signals need a time column 't'")
         names = list(names)
-        fds = signal_descriptor_set(names)
-        sid = self._w.register_schema(SIGNAL_SCHEMA, "protobuf", fds.SerializeToString())
+        sid = self._w.register_schema(SIGNAL_SCHEMA, "protobuf", _signal_schema(tuple(names)))
         self._sig_ch = self._w.register_channel(SIGNAL_TOPIC, "protobuf", sid)
         self._w.add_metadata(META_UNITS, {n: str(units[n]) for n in names})
         self._w.add_metadata(META_DESCRIPTIONS, {n: _DESCRIPTIONS.get(n, "") for n in names})
@@ -464,15 +474,13 @@ class McapSink:
                 frames.append((wheel_frame(c), [idx[k] for k in cols]))
         self._tf = None
         if frames:
-            fds_tf = build_file_descriptor_set(FrameTransforms)
             tid = self._w.register_schema(
-                FrameTransforms.DESCRIPTOR.full_name, "protobuf", fds_tf.SerializeToString()
+                FrameTransforms.DESCRIPTOR.full_name, "protobuf", _schema(FrameTransforms)
             )
             self._tf_ch = self._w.register_channel(TF_TOPIC, "protobuf", tid)
             self._tf = TransformsEncoder(frames, WORLD_FRAME)
-            fds_sc = build_file_descriptor_set(SceneUpdate)
             scid = self._w.register_schema(
-                SceneUpdate.DESCRIPTOR.full_name, "protobuf", fds_sc.SerializeToString()
+                SceneUpdate.DESCRIPTOR.full_name, "protobuf", _schema(SceneUpdate)
             )
             self._scene_ch = self._w.register_channel(SCENE_TOPIC, "protobuf", scid)
             self._scene_frames = [f for f, _ in frames]
@@ -542,8 +550,7 @@ class McapSink:
         events = list(events)
         if not events:
             return
-        fds = build_file_descriptor_set(Log)
-        sid = self._w.register_schema(Log.DESCRIPTOR.full_name, "protobuf", fds.SerializeToString())
+        sid = self._w.register_schema(Log.DESCRIPTOR.full_name, "protobuf", _schema(Log))
         ch = self._w.register_channel(EVENT_TOPIC, "protobuf", sid)
         lt, groups = [], []
         for k, ev in enumerate(events):
