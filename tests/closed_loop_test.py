@@ -4,13 +4,16 @@ The paper's qualitative claims (SPEC §5) are checked one by one at the end;
 README "Closed loop" records which hold on this plant.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
+from bench.config import RunConfig
 from bench.loop import simulate
 from bench.plant import Plant
+from bench.runner import run, run_with_trace
 from controllers.abs import ABS, AbsSettings
 from controllers.distributor import Distributor
 from controllers.interface import Commands
@@ -43,12 +46,15 @@ def constant_moments(m_yaw, m_roll, duration=1.5):
 
 
 @pytest.mark.parametrize(
-    "m_yaw, m_roll", [(1500.0, 0.0), (-1500.0, 0.0), (0.0, 2000.0), (0.0, -2000.0)]
+    "m_yaw, m_roll", [(800.0, 0.0), (-800.0, 0.0), (0.0, 2000.0), (0.0, -2000.0)]
 )
 def test_realised_moments_on_the_plant(m_yaw, m_roll):
     """With no limit binding, the tyre and actuator forces give the commanded moments, signs included."""
     tr = constant_moments(m_yaw, m_roll)
     late = tr.t > 1.0  # 1.0 s = 16 brake lags: settled
+    # "no limit binds" includes the tyres: the braked wheels stay far below the slip of peak
+    # force (at 1500 N m the vehicle turns enough to unload the inner rear wheel, which slides)
+    assert np.abs(tr.corners("slip_ratio")[late]).max() < 0.05
     fx = tr.corners("fx")[late]
     fs = tr.corners("suspension_force")[late]
     mz = -(fx * Y).sum(axis=1).mean()  # moment about z of the longitudinal tyre forces
@@ -93,5 +99,115 @@ def test_abs_keeps_slip_in_band_and_stops_shorter_than_locked():
     inside = (b > st.slip_low - 0.02) & (b < st.slip_high + 0.02)
     assert inside.mean() > 0.9, inside.mean()
     assert b_abs[v > 3.0].max() < 0.4
-    # stopping distance from 80 km/h on mu 1.1: measured 24.7 m against 26.1 m locked
-    assert x_abs < 0.97 * x_locked, (x_abs, x_locked)
+    # stopping distance from 80 km/h on mu 1.1 (measured: 25.3 m with ABS, 26.2 m locked). The
+    # plant's tyre (bench.tyre: locked force 0.91 of the peak) bounds the gain at ~9 %: ask 2 %
+    assert x_abs < 0.98 * x_locked, (x_abs, x_locked)
+
+
+# ---------------------------------------------------------------- runs through bench.runner
+
+CONTROLLERS = ("none", "h2", "proposed", "scsw-exact")
+
+
+def _scenario_names():
+    import scenarios
+
+    return scenarios.names()
+
+
+@pytest.fixture(scope="module")
+def profile_csv(tmp_path_factory):
+    path = tmp_path_factory.mktemp("csv") / "steer.csv"
+    path.write_text("time_s,handwheel_deg\n0,0\n0.2,0\n0.6,90\n1.0,-90\n")
+    return str(path)
+
+
+@pytest.mark.parametrize("ctrl", CONTROLLERS)
+@pytest.mark.parametrize("scenario", _scenario_names())
+def test_smoke_every_scenario_and_controller(scenario, ctrl, profile_csv):
+    cfg = RunConfig(
+        scenario=scenario,
+        controller=ctrl,
+        duration_s=0.6,
+        scenario_file=profile_csv if scenario == "csv" else None,
+    )
+    res = run(cfg)
+    m = res.metrics
+    assert m["samples"] == 61 and not m["rolled_over"]
+    assert math.isfinite(m["peak_roll_deg"]) and math.isfinite(m["final_speed_kmh"])
+    if ctrl == "none":
+        assert m["peak_yaw_moment_nm"] == 0 and m["peak_brake_pressure_mpa"] == 0
+
+
+# ---------------------------------------------------------------- the paper's Fig. 11 and claims
+
+
+@pytest.fixture(scope="module")
+def fishhook80():
+    """The paper's test (SPEC §5): fixed-timing 221-deg fishhook at 80 km/h, mu 1.1."""
+    return {c: run_with_trace(RunConfig(controller=c)) for c in ("none", "h2", "proposed")}
+
+
+def test_fig11_outcome_none_rolls_over_h2_and_proposed_do_not(fishhook80):
+    # Yim & Park (2011) Fig. 11: the uncontrolled vehicle rolls over at 80 km/h, both controllers prevent it
+    m = {c: res.metrics for c, (res, _) in fishhook80.items()}
+    assert m["none"]["rolled_over"]
+    assert not m["h2"]["rolled_over"]
+    assert not m["proposed"]["rolled_over"]
+
+
+def cg_sensitivity(ctrl, rel=0.02):
+    """RMS over the run of d(roll)/d(h_cg), deg/m, by central difference of two nonlinear runs."""
+    h0 = Plant(VEH).cg_height_m
+    tr = [
+        run_with_trace(RunConfig(controller=ctrl, cg_height_m=h0 * (1 + s * rel)))[1]
+        for s in (1, -1)
+    ]
+    d_roll = (tr[0]["roll"] - tr[1]["roll"]) / (2 * rel * h0)
+    return math.degrees(float(np.sqrt(np.mean(d_roll**2))))
+
+
+def _claim(name, h2, prop):
+    mh, mp = h2.metrics, prop.metrics
+    return {
+        "more yaw moment": mp["yaw_moment_integral_knms"] > mh["yaw_moment_integral_knms"],
+        "less roll moment": mp["roll_moment_integral_knms"] < mh["roll_moment_integral_knms"],
+        "lower a_y": mp["peak_ay_mps2"] < mh["peak_ay_mps2"],
+        "lower roll": mp["peak_roll_deg"] < mh["peak_roll_deg"],
+        "larger yaw-rate error": mp["rms_yaw_rate_error_dps"] > mh["rms_yaw_rate_error_dps"],
+        "slows more": mp["final_speed_kmh"] < mh["final_speed_kmh"],
+    }[name]
+
+
+# Which of SPEC §5's claims (proposed SCSW-H2 against nominal H2) hold on this plant, as
+# measured; a claim that does not hold is an expected failure (strict: if it starts to
+# hold the test fails and this record must be updated, with the README's table).
+DOES_NOT_HOLD: dict[str, str] = {}
+
+CLAIMS = (
+    "more yaw moment",
+    "less roll moment",
+    "lower a_y",
+    "lower roll",
+    "larger yaw-rate error",
+    "slows more",
+)
+
+
+def _mark(name):
+    if name in DOES_NOT_HOLD:
+        return pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=DOES_NOT_HOLD[name]))
+    return name
+
+
+@pytest.mark.parametrize("claim", [_mark(c) for c in CLAIMS])
+def test_qualitative_claim(claim, fishhook80):
+    h2, prop = fishhook80["h2"][0], fishhook80["proposed"][0]
+    assert _claim(claim, h2, prop)
+
+
+@pytest.mark.parametrize("claim", [_mark("smaller CG-height sensitivity")])
+def test_qualitative_claim_cg_sensitivity(claim):
+    # Fig. 15: trajectory sensitivity to CG height, here by central difference (+-2 %) of
+    # nonlinear runs, RMS of d(roll)/d(h_cg) over the run
+    assert cg_sensitivity("proposed") < cg_sensitivity("h2")
