@@ -377,26 +377,31 @@ class Plant:
         }
         return lib
 
-    def _settle(self, seconds: float = 1.0) -> None:
-        """Let the vehicle settle at rest, then set the entry speed (wheels spinning to match)."""
+    def _settle(self, seconds: float = 3.0) -> None:
+        """Let the vehicle settle at rest (up to ``seconds``, until every velocity is below
+        1e-4), then set the entry speed (wheels spinning to match)."""
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)
         self._tyre_step()
-        self.step(int(round(seconds / self._dt)), when="settling")
+        chunk = int(round(0.25 / self._dt))
+        for _ in range(int(round(seconds / 0.25))):
+            self.step(chunk, when="settling")
+            if np.abs(d.qvel).max() < 1e-4:
+                break
         q0, v0 = self._root_qpos, self._root_dof
         d.qpos[q0 : q0 + 2] = 0.0
         d.qvel[:] = 0.0
-        quat = d.qpos[q0 + 3 : q0 + 7]
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, quat)
         v = self.speed_kmh / 3.6
-        d.qvel[v0 : v0 + 3] = v * R.reshape(3, 3)[:, 0]
+        # straight ahead along the road (horizontal: a vertical component from the static
+        # pitch would load the stiff tyre contacts' damping)
+        d.qvel[v0 : v0 + 3] = (v, 0.0, 0.0)
         d.qvel[self._spin_dof] = v / self._r
         d.act[:] = 0.0
         d.ctrl[:] = 0.0
         d.time = 0.0
         d.xfrc_applied[:] = 0.0
         d.qfrc_applied[:] = 0.0
+        m.dof_damping[self._spin_dof] = 0.0
         d.warning.number[:] = 0
         mujoco.mj_forward(m, d)
         self._travel0 = d.qpos[self._susp_qpos].copy()
@@ -542,9 +547,9 @@ class Plant:
         d = self.data
         if d.warning.number.any():
             names = [
-                w.name.removeprefix("mjWARN_")
-                for w in mujoco.mjtWarning
-                if w.value < len(d.warning.number) and d.warning.number[w.value] > 0
+                name.removeprefix("mjWARN_")
+                for name, w in mujoco.mjtWarning.__members__.items()
+                if int(w) < len(d.warning.number) and d.warning.number[int(w)] > 0
             ]
             raise SimulationError(f"MuJoCo warning(s) {', '.join(names)} at {when}")
         # a NaN or inf anywhere makes the sum non-finite (one reduction per array)

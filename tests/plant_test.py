@@ -1,0 +1,237 @@
+"""Tests of bench.plant: the model files, how the parameter set is realised, overrides, errors."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pytest
+
+from bench.config import ConfigError
+from bench.loop import simulate
+from bench.plant import MODEL_DIR, Plant, SimulationError
+from bench.trace import CORNERS, SIGNALS
+from controllers.interface import Commands
+from models.params import G, load_vehicle
+
+V = load_vehicle("paper")
+
+
+@dataclass(frozen=True)
+class Steer:
+    """Handwheel ramp to ``deg`` over 0.5 s from t = 0.1 s, then held."""
+
+    deg: float = 30.0
+    duration: float = 1.0
+
+    def steer_program(self):
+        a = math.radians(self.deg)
+        return lambda t, meas: a * min(max(t - 0.1, 0.0) / 0.5, 1.0)
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return Plant(V)
+
+
+@pytest.mark.parametrize("name", ["small_suv.xml", "scene.xml"])
+def test_model_files_load_and_step_without_warnings(name):
+    # DESIGN.md: every model file loads and steps without warnings
+    m = mujoco.MjModel.from_xml_path(str(MODEL_DIR / name))
+    d = mujoco.MjData(m)
+    for _ in range(500):
+        mujoco.mj_step(m, d)
+    assert not d.warning.number.any()
+    assert np.all(np.isfinite(d.qpos))
+
+
+def test_named_readouts_exist():
+    m = mujoco.MjModel.from_xml_path(str(MODEL_DIR / "scene.xml"))
+    for c in CORNERS:
+        for kind in ("load", "wheel_speed", "travel"):
+            assert m.sensor(f"{kind}_{c}").id >= 0
+        for j in ("susp", "spin"):
+            assert m.joint(f"{j}_{c}").id >= 0
+        for a in ("brake", "active"):
+            assert m.actuator(f"{a}_{c}").id >= 0
+    for s in ("cg_velocity", "cg_gyro", "cg_accel"):
+        assert m.sensor(s).id >= 0
+
+
+def test_xml_defaults_are_the_paper_set_realised():
+    # the numbers written in small_suv.xml are suspension_design() of paper.toml
+    m = mujoco.MjModel.from_xml_path(str(MODEL_DIR / "scene.xml"))
+    p = Plant(V)
+    for c in CORNERS:
+        j = m.joint(f"susp_{c}").id
+        jp = p.model.joint(f"susp_{c}").id
+        np.testing.assert_allclose(m.jnt_stiffness[j], p.model.jnt_stiffness[jp], rtol=1e-4)
+        np.testing.assert_allclose(
+            m.qpos_spring[m.jnt_qposadr[j]], p.model.qpos_spring[p.model.jnt_qposadr[jp]], rtol=1e-4
+        )
+        np.testing.assert_allclose(m.jnt_pos[j], p.model.jnt_pos[jp], atol=1e-9)
+    for t in ("heave_front", "heave_rear"):
+        np.testing.assert_allclose(
+            m.tendon_stiffness[m.tendon(t).id],
+            p.model.tendon_stiffness[p.model.tendon(t).id],
+            rtol=1e-4,
+        )
+    ch = m.body("chassis").id
+    np.testing.assert_allclose(m.body_inertia[ch], p.model.body_inertia[ch], rtol=1e-4)
+    np.testing.assert_allclose(m.body_ipos[ch], p.model.body_ipos[ch], atol=1e-6)
+
+
+def test_masses_inertias_and_roll_rates_realise_the_parameter_set(plant):
+    m, d = plant.model, mujoco.MjData(plant.model)
+    mujoco.mj_forward(m, d)
+    ch = plant.model.body("chassis").id
+    # Table 1 (Yim & Park 2011): total mass m, sprung mass ms
+    np.testing.assert_allclose(m.body_subtreemass[ch], V.m, rtol=1e-9)
+    np.testing.assert_allclose(m.body_mass[ch], V.ms, rtol=1e-12)
+    # whole-vehicle CG lf behind the front axle (Table 1)
+    com = d.subtree_com[ch]
+    np.testing.assert_allclose(com[0], 0.0, atol=1e-9)
+    # yaw inertia of the whole vehicle about its CG = Iz (Table 1)
+    izz = 0.0
+    for b in range(1, m.nbody):
+        R = d.ximat[b].reshape(3, 3)
+        inertia = R @ np.diag(m.body_inertia[b]) @ R.T
+        r = d.xipos[b] - com
+        izz += inertia[2, 2] + m.body_mass[b] * (r[0] ** 2 + r[1] ** 2)
+    np.testing.assert_allclose(izz, V.Iz, rtol=1e-6)
+    # sprung roll inertia about the roll axis = Ix (Table 1 reading, README "Inertia")
+    hs = plant.cg_height_m - plant.roll_centre_height_m
+    np.testing.assert_allclose(m.body_inertia[ch][0] + V.ms * hs**2, V.Ix, rtol=1e-9)
+    np.testing.assert_allclose(hs, V.hs, atol=1e-9)  # default CG: hs of Table 1
+    # every swing arm turns by phi in roll: K_phi = sum of hinge rates, C_phi = sum of dampers
+    jid = [m.joint(f"susp_{c}").id for c in CORNERS]
+    np.testing.assert_allclose(m.jnt_stiffness[jid].sum(), V.K_phi, rtol=1e-12)
+    np.testing.assert_allclose(m.dof_damping[m.jnt_dofadr[jid]].sum(), V.C_phi, rtol=1e-12)
+
+
+def test_static_state(plant):
+    # settled: loads carry the weight split lr/lf, suspension at its design trim, at speed
+    fz = plant.measure().normal_load
+    np.testing.assert_allclose(fz.sum(), V.m * G, rtol=1e-3)
+    # issue 3 item 7: within 1 %
+    np.testing.assert_allclose((fz[0] + fz[1]) / fz.sum(), V.lr / V.wheelbase, rtol=1e-2)
+    meas = plant.measure()
+    np.testing.assert_allclose(meas.vx, 80 / 3.6, rtol=1e-6)
+    np.testing.assert_allclose(meas.wheel_speed, 80 / 3.6 / V.wheel_radius, rtol=1e-9)
+    assert abs(meas.roll) < 1e-9 and abs(meas.vy) < 1e-9 and abs(meas.yaw_rate) < 1e-9
+    travel = plant.data.qpos[plant._susp_qpos]
+    np.testing.assert_allclose(travel, 0.0, atol=2e-3)
+
+
+def test_overrides_edit_the_spec():
+    p = Plant(V, cg_height_m=0.75, mu=0.8, speed_kmh=60.0, payload_kg=100.0, physics_dt=0.0005)
+    m = p.model
+    ch = m.body("chassis").id
+    np.testing.assert_allclose(m.body_ipos[ch][2], 0.75)
+    np.testing.assert_allclose(m.body_mass[ch], V.ms + 100.0)
+    np.testing.assert_allclose(m.geom_friction[m.geom("road").id][0], 0.8)
+    np.testing.assert_allclose(m.opt.timestep, 0.0005)
+    np.testing.assert_allclose(p.measure().vx, 60 / 3.6, rtol=1e-5)
+    assert p.cg_height_m == 0.75 and p.mu == 0.8
+    np.testing.assert_allclose(p.hs_m, 0.75 - p.roll_centre_height_m)
+    # the payload sits on the springs: loads carry it
+    np.testing.assert_allclose(p.measure().normal_load.sum(), (V.m + 100) * G, rtol=1e-3)
+    # the attachment XML compiles back to the same model
+    m2 = mujoco.MjModel.from_xml_string(p.mjcf_xml())
+    np.testing.assert_allclose(m2.body_mass, m.body_mass)
+    np.testing.assert_allclose(m2.jnt_stiffness, m.jnt_stiffness)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"cg_height_m": float("nan")}, "cg_height_m"),
+        ({"cg_height_m": 0.2}, "cg_height_m"),
+        ({"cg_height_m": 2.0}, "cg_height_m"),
+        ({"mu": -0.1}, "mu"),
+        ({"mu": float("inf")}, "mu"),
+        ({"speed_kmh": -5.0}, "speed_kmh"),
+        ({"payload_kg": -1.0}, "payload_kg"),
+        ({"physics_dt": 0.0}, "physics_dt"),
+        ({"physics_dt": "0.001"}, "physics_dt"),
+    ],
+)
+def test_bad_overrides_are_refused(kw, match):
+    with pytest.raises(ConfigError, match=match):
+        Plant(V, **kw)
+
+
+def test_commands_are_clipped_to_the_limits():
+    p = Plant(V, speed_kmh=30.0)
+    p.apply(Commands(np.full(4, 1e9), np.array([1e6, -1e6, 10.0, -10.0])))
+    np.testing.assert_allclose(p.data.ctrl[p._brake_act], V.brake_pressure_max)
+    np.testing.assert_allclose(
+        p.data.ctrl[p._active_act], [V.suspension_force_max, -V.suspension_force_max, 10, -10]
+    )
+    p.apply(Commands(np.full(4, -5.0), np.zeros(4)))
+    np.testing.assert_allclose(p.data.ctrl[p._brake_act], 0.0)
+    assert p.brake_pressure_max == V.brake_pressure_max
+    assert p.suspension_force_max == V.suspension_force_max
+
+
+def test_iso_signs_in_a_left_turn():
+    tr = simulate(Plant(V, speed_kmh=60.0), Steer(30.0))
+    late = tr.t > 0.8
+    # left handwheel -> left yaw, left a_y, body leans right (phi > 0), outer (right) wheels loaded
+    assert np.all(tr["yaw_rate"][late] > 0) and np.all(tr["ay"][late] > 0)
+    assert np.all(tr["roll"][late] > 0)
+    fz = tr.corners("normal_load")[late]
+    assert np.all(fz[:, 1] > fz[:, 0]) and np.all(tr["ltr"][late] < 0)
+    # front wheels steered by handwheel / steering ratio (position servo, ~ms lag)
+    np.testing.assert_allclose(tr["steer"][late], math.radians(30) / V.steering_ratio, rtol=1e-3)
+    # the right (outer) suspension compresses
+    trav = tr.corners("suspension_travel")[late]
+    assert np.all(trav[:, 1] > 0) and np.all(trav[:, 0] < 0)
+    assert len(SIGNALS) == len(tr.names)
+
+
+def test_native_and_numpy_paths_agree():
+    # the compiled fast path is a port of the NumPy reference: same trace to rounding
+    def run(native):
+        p = Plant(V, speed_kmh=70.0, native=native)
+        cmd = Commands(np.array([3e6, 0, 3e6, 0]), np.array([300.0, -300, 300, -300]))
+        return p, simulate(p, Steer(60.0, 0.8), callback=lambda meas: cmd)
+
+    pn, a = run(True)
+    if not pn.native:
+        pytest.skip("no C compiler: the native path is not available")
+    _, b = run(False)
+    for n in a.names:
+        np.testing.assert_allclose(a[n], b[n], rtol=1e-7, atol=1e-7, err_msg=n)
+
+
+def test_non_finite_state_and_warnings_raise():
+    p = Plant(V, speed_kmh=30.0)
+    p.data.qvel[0] = np.nan
+    # MuJoCo itself flags the NaN (BADQVEL) and resets; either way the step raises
+    with pytest.raises(SimulationError, match="BADQVEL|non-finite"):
+        p.step(1)
+    p = Plant(V, speed_kmh=30.0)
+    p.data.warning.number[mujoco.mjtWarning.mjWARN_BADQACC] = 1
+    with pytest.raises(SimulationError, match="BADQACC"):
+        p.step(1)
+
+
+def test_overturned_vehicle_lands_without_blowing_up():
+    # CG 0.8 m at 80 km/h with a 221-deg fishhook-like steer: it rolls over; the chassis
+    # boxes land on the road and the run ends without warnings (SimulationError otherwise)
+    @dataclass(frozen=True)
+    class Hook:
+        duration: float = 4.0
+
+        def steer_program(self):
+            a = math.radians(221.0)
+            return lambda t, meas: (
+                a * float(np.interp(t, [0, 0.3, 0.6, 0.85, 1.45], [0, 0, 1, 1, -1]))
+            )
+
+    tr = simulate(Plant(V, speed_kmh=80.0, cg_height_m=0.8), Hook())
+    assert np.abs(tr["roll"]).max() > math.radians(90)
+    assert np.all(np.isfinite(tr["z"])) and tr["z"].max() < 3.0
