@@ -207,7 +207,8 @@ def test_native_and_numpy_paths_agree():
         np.testing.assert_allclose(a[n], b[n], rtol=1e-7, atol=1e-7, err_msg=n)
 
 
-def test_non_finite_state_and_warnings_raise():
+def test_non_finite_state_and_warnings_raise(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the cwd
     p = Plant(V, speed_kmh=30.0)
     p.data.qvel[0] = np.nan
     # MuJoCo itself flags the NaN (BADQVEL) and resets; either way the step raises

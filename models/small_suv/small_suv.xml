@@ -43,7 +43,7 @@
         <joint type="hinge" range="-0.27 0.27" solreflimit="0.005 1"/>
       </default>
       <default class="spin">
-        <joint type="hinge" axis="0 1 0" damping="0" frictionloss="0"/>
+        <joint type="hinge" axis="0 1 0" damping="0" frictionloss="0" solreffriction="0.002 1" solimpfriction="0.99 0.999 0.001"/>
       </default>
       <default class="steer">
         <joint type="hinge" axis="0 0 1" range="-0.7 0.7"/>
