@@ -76,7 +76,7 @@ class TyreParams:
     rby1: float = 10.6
     rby2: float = 7.8
     cyk: float = 1.0
-    v_min: float = 1.0
+    v_min: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("fz0", "c_alpha0"):
