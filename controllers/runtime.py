@@ -51,6 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.interface import Commands
+from models.params import G
 
 __all__ = [
     "REGISTRY",
@@ -78,13 +79,21 @@ class ReferenceYaw:
         Gives ``tau`` and the ``K_r`` of Eq. 6.
     control_dt : float
         Step h, s.
+    limit_mu : float or None
+        If given, bound ``|r_d| <= limit_mu * g / vx`` (the yaw rate a road of
+        friction ``limit_mu`` can sustain at speed vx; common ESC practice, *not*
+        in the paper, whose Eq. 6-7 ask for up to ~2 g at the fishhook's 221 deg).
+        None (default): the paper's unbounded reference.
     """
 
-    def __init__(self, vehicle, control_dt: float) -> None:
+    def __init__(self, vehicle, control_dt: float, limit_mu: float | None = None) -> None:
         from models.linear import reference_yaw_gain
 
         if not (math.isfinite(control_dt) and control_dt > 0):
             raise ControllerError(f"control_dt must be positive, got {control_dt}")
+        if limit_mu is not None and not (math.isfinite(limit_mu) and limit_mu > 0):
+            raise ControllerError(f"yaw reference limit_mu must be positive, got {limit_mu}")
+        self.limit = None if limit_mu is None else float(limit_mu) * G
         self.vehicle = vehicle
         self.control_dt = float(control_dt)
         self.tau = float(vehicle.tau)
@@ -115,6 +124,9 @@ class ReferenceYaw:
             r = v
         else:
             r = self._a * self.value + self._c0 * self._v_prev + self._c1 * v
+        if self.limit is not None:
+            cap = self.limit / max(vx, 1.0)
+            r = min(max(r, -cap), cap)
         self.value, self._v_prev = r, v
         return r
 
@@ -148,9 +160,20 @@ class StateFeedback:
         Registry name, for the trace and the log.
     design : object, optional
         The :class:`controllers.design.Design` the gain came from (kept for the log).
+    yaw_ref_mu : float or None
+        Friction bound of the reference yaw rate (:class:`ReferenceYaw`); None: the paper's.
     """
 
-    def __init__(self, K, vehicle, control_dt: float, *, name: str = "state-feedback", design=None):
+    def __init__(
+        self,
+        K,
+        vehicle,
+        control_dt: float,
+        *,
+        name: str = "state-feedback",
+        design=None,
+        yaw_ref_mu: float | None = None,
+    ):
         K = np.asarray(K, float)
         if K.shape != (2, 5) or not np.all(np.isfinite(K)):
             raise ControllerError(
@@ -159,7 +182,7 @@ class StateFeedback:
         self.K = K
         self.name = name
         self.design = design
-        self.reference = ReferenceYaw(vehicle, control_dt)
+        self.reference = ReferenceYaw(vehicle, control_dt, limit_mu=yaw_ref_mu)
         # plain floats: a call is a handful of multiply-adds, no numpy in the hot path
         self._k = tuple(tuple(float(v) for v in row) for row in K)
 
@@ -220,11 +243,19 @@ class ControllerInfo:
 
 
 def _designed(design_name: str, label: str):
-    def factory(vehicle, weights, control_dt: float, *, speed_kmh=None, use_cache: bool = True):
+    def factory(
+        vehicle,
+        weights,
+        control_dt: float,
+        *,
+        speed_kmh=None,
+        use_cache: bool = True,
+        yaw_ref_mu: float | None = None,
+    ):
         from controllers.design import design
 
         d = design(design_name, vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
-        return StateFeedback(d.K, vehicle, control_dt, name=label, design=d)
+        return StateFeedback(d.K, vehicle, control_dt, name=label, design=d, yaw_ref_mu=yaw_ref_mu)
 
     return factory
 
@@ -270,7 +301,8 @@ def make(name: str, vehicle, weights, control_dt: float, **options: object):
     control_dt : float
         Control step, s.
     **options
-        ``speed_kmh`` (design speed; None: the weights'), ``use_cache``.
+        ``speed_kmh`` (design speed; None: the weights'), ``use_cache``,
+        ``yaw_ref_mu`` (friction bound of r_d; None: the paper's unbounded reference).
 
     Returns
     -------

@@ -137,3 +137,16 @@ def test_closed_loop_chains_controller_distributor_abs():
     z = np.zeros(4)
     m2 = Measurement(0.01, 22.0, 0.0, 0.3, 0.05, 0.0, 0.0, 0.0, z, np.array([0, -0.5, 0, 0]), z)
     assert loop(m2).brake_pressure[1] == 0.0
+
+
+def test_reference_friction_bound_is_optional():
+    vx = 80 / 3.6
+    steer = 0.25  # the fishhook's road-wheel angle: K_r delta ~ 0.9 rad/s, ~20 m/s^2 at 80 km/h
+    free = ReferenceYaw(VEH, 0.01)
+    capped = ReferenceYaw(VEH, 0.01, limit_mu=1.1)
+    np.testing.assert_allclose(free.step(vx, steer), reference_yaw_gain(VEH, vx) * steer)
+    np.testing.assert_allclose(capped.step(vx, steer), 1.1 * 9.81 / vx)  # mu g / vx
+    small_free, small_capped = ReferenceYaw(VEH, 0.01), ReferenceYaw(VEH, 0.01, limit_mu=1.1)
+    assert small_capped.step(vx, 0.01) == small_free.step(vx, 0.01)  # below the bound: unchanged
+    with pytest.raises(ControllerError, match="limit_mu"):
+        ReferenceYaw(VEH, 0.01, limit_mu=-1.0)
