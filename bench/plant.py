@@ -458,10 +458,14 @@ class Plant:
     def apply(self, commands: Commands) -> None:
         """Set brake pressure (Pa) and active-suspension force (N) demands, clipped to the limits.
 
-        The same :class:`Commands` object applied twice in a row is applied once
-        (the loop's ``Commands.zero()``); build a new object for new demands.
+        Re-applying the same all-zero :class:`Commands` object (the loop's
+        "no control") is skipped as nothing changes.
         """
-        if commands is self._last:
+        if (
+            commands is self._last
+            and not commands.brake_pressure.any()
+            and not commands.suspension_force.any()
+        ):
             return
         d = self.data
         v = self.vehicle
