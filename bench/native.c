@@ -39,8 +39,10 @@ static void tyre_step(mjModel* m, mjData* d, SuvTyre* c) {
     double den = fmax(fabs(vx), c->vmin);
     double kappa = (omega * c->r - vx) / den;
     double alpha = atan(vy / den);
-    if (!(fabs(R[7]) < 0.5)) fz = 0.0;
     fz = fmax(fz, 0.0);
+    double fz_meas = fz;
+    /* no tyre force once the wheel plane is more than 60 deg from upright */
+    if (!(fabs(R[7]) < 0.86602540378443865)) fz = 0.0;
     /* Tyres.forces */
     double dd = c->mu * fz * fmax(1.0 + c->dmu * (fz * c->inv_fz0[i] - 1.0), 0.5) + 1e-9;
     double c_alpha = c->ca_scale[i] * sin(2.0 * atan(fz * c->inv_a4fz0[i]));
@@ -80,7 +82,7 @@ static void tyre_step(mjModel* m, mjData* d, SuvTyre* c) {
     m->dof_damping[dof] = damp;
     d->qfrc_applied[dof] = damp * d->qvel[dof];
     m->dof_frictionloss[dof] = c->kb * d->act[c->brake_actadr[i]];
-    c->fz[i] = fz;
+    c->fz[i] = fz_meas;
     c->fx[i] = fx;
     c->fy[i] = fy;
     c->kappa[i] = kappa;

@@ -152,6 +152,8 @@ def _check(name: str, value: float, lo: float, hi: float) -> float:
     return float(value)
 
 
+_SIN_MAX_TILT = math.sin(math.radians(60.0))
+"""Tyre forces are off once a wheel plane is tilted more than 60 deg from upright."""
 _SIGNAL_NAMES = [s[0] for s in SIGNALS]
 # state_vector() writes the SIGNALS columns by position; this is the layout it assumes
 _LAYOUT = {
@@ -503,9 +505,11 @@ class Plant:
         vx = vxw * hx + vyw * hy
         vy = vyw * hx - vxw * hy
         kappa, alpha = slips(vx, vy, omega * self._r, self._vmin)
-        # no tyre force once the wheel plane is far from upright (vehicle on its side)
-        fz = np.where(np.abs(R[:, 7]) < 0.5, np.maximum(fz, 0.0), 0.0)
-        fx, fy, slope = self.tyres.forces(fz, kappa, alpha, self.mu)
+        # no tyre force once the wheel plane is more than 60 deg from upright (on its side)
+        fz = np.maximum(fz, 0.0)
+        fx, fy, slope = self.tyres.forces(
+            np.where(np.abs(R[:, 7]) < _SIN_MAX_TILT, fz, 0.0), kappa, alpha, self.mu
+        )
         # lowest point of the tyre ellipsoid (semi-axes r, half width, r in the carrier frame)
         a2, b2 = self._r * self._r, self._half_width * self._half_width
         du0, du1, du2 = a2 * R[:, 6], b2 * R[:, 7], a2 * R[:, 8]

@@ -145,10 +145,10 @@ def test_steering_ratio_calibration_reproduces_the_parameter_set():
 
 @pytest.mark.slow
 def test_rollover_speed_falls_with_cg_height():
-    # the default CG (0.67 m) was chosen in 0.5-0.8 m for the 57 km/h rollover speed;
+    # the default CG (0.65 m) was chosen in 0.5-0.8 m for the 57 km/h rollover speed;
     # a higher CG rolls over at a lower speed
     def lowest(cg):
         return next(s for s in np.arange(40.0, 81.0) if rolled(s, cg))
 
-    lo, mid, hi = lowest(0.72), lowest(0.67), lowest(0.62)
+    lo, mid, hi = lowest(0.70), lowest(0.65), lowest(0.62)
     assert lo < mid < hi

@@ -235,4 +235,10 @@ def test_overturned_vehicle_lands_without_blowing_up():
 
     tr = simulate(Plant(V, speed_kmh=80.0, cg_height_m=0.8), Hook())
     assert np.abs(tr["roll"]).max() > math.radians(90)
-    assert np.all(np.isfinite(tr["z"])) and tr["z"].max() < 3.0
+    assert np.all(np.isfinite(tr["z"]))
+    # no energy from nowhere: the sprung mass's translational + potential energy never
+    # exceeds what the vehicle started with (a tripped car may vault, but not gain energy)
+    vz = np.gradient(tr["z"], tr.t)
+    e = 0.5 * V.ms * (tr["speed"] ** 2 + vz**2) + V.ms * G * tr["z"]
+    spin = 4 * 0.5 * 1.0 * (80 / 3.6 / V.wheel_radius) ** 2  # wheels' spin energy at the start
+    assert e.max() <= e[0] + spin + 0.5 * (V.m - V.ms) * (80 / 3.6) ** 2

@@ -18,11 +18,10 @@
 
   <custom>
     <!-- plant-only design numbers read by bench.plant (README.md, "Plant numbers") -->
-    <numeric name="roll_centre_height" data="0.29"/>
-    <numeric name="cg_height_default" data="0.67"/>
+    <numeric name="roll_centre_height" data="0.27"/>
+    <numeric name="cg_height_default" data="0.65"/>
     <numeric name="roll_stiffness_front_share" data="0.6"/>
     <numeric name="ride_frequency" data="1.3 1.5"/>
-    <numeric name="steer_kp" data="20000"/>
   </custom>
 
   <default>
@@ -64,13 +63,13 @@
     <body name="chassis" childclass="small_suv" pos="0 0 0">
       <freejoint name="root"/>
       <!-- derived: mass m_s, CG (x_s, 0, cg_height), inertia about the CG (README.md) -->
-      <inertial pos="0.036197 0 0.67" mass="984.6" diaginertia="299.824 951.524 1001.604"/>
+      <inertial pos="0.036197 0 0.65" mass="984.6" diaginertia="299.824 951.524 1001.604"/>
       <geom name="body_lower" type="box" size="2.05 0.85 0.30" pos="0.10 0 0.70" friction="1.1 0.005 0.0001" density="0" rgba="0.75 0.12 0.10 1"/>
       <geom name="body_upper" type="box" size="1.30 0.78 0.32" pos="-0.25 0 1.32" friction="1.1 0.005 0.0001" density="0" rgba="0.55 0.70 0.85 0.6"/>
-      <site name="cg" pos="0.036197 0 0.67" size="0.05" rgba="1 1 0 1" group="3"/>
+      <site name="cg" pos="0.036197 0 0.65" size="0.05" rgba="1 1 0 1" group="3"/>
 
       <body name="hub_fl" pos="0.88 0.75 0.35">
-        <joint name="susp_fl" class="suspension" pos="0 -0.75 -0.06" axis="1 0 0" stiffness="5607" springref="-0.196047" damping="1525"/>
+        <joint name="susp_fl" class="suspension" pos="0 -0.75 -0.08" axis="1 0 0" stiffness="5607" springref="-0.196047" damping="1525"/>
         <inertial pos="0 0 0" mass="20.5" diaginertia="0.4 0.4 0.4"/>
         <body name="knuckle_fl">
           <joint name="steer_fl" class="steer"/>
@@ -86,7 +85,7 @@
       </body>
 
       <body name="hub_fr" pos="0.88 -0.75 0.35">
-        <joint name="susp_fr" class="suspension" pos="0 0.75 -0.06" axis="-1 0 0" stiffness="5607" springref="-0.196047" damping="1525"/>
+        <joint name="susp_fr" class="suspension" pos="0 0.75 -0.08" axis="-1 0 0" stiffness="5607" springref="-0.196047" damping="1525"/>
         <inertial pos="0 0 0" mass="20.5" diaginertia="0.4 0.4 0.4"/>
         <body name="knuckle_fr">
           <joint name="steer_fr" class="steer"/>
@@ -102,7 +101,7 @@
       </body>
 
       <body name="hub_rl" pos="-1.32 0.75 0.35">
-        <joint name="susp_rl" class="suspension" pos="0 -0.75 -0.06" axis="1 0 0" stiffness="3738" springref="-0.147253" damping="1525"/>
+        <joint name="susp_rl" class="suspension" pos="0 -0.75 -0.08" axis="1 0 0" stiffness="3738" springref="-0.147253" damping="1525"/>
         <inertial pos="0 0 0" mass="22.5" diaginertia="0.4 0.4 0.4"/>
         <body name="wheel_rl">
           <joint name="spin_rl" class="spin"/>
@@ -114,7 +113,7 @@
       </body>
 
       <body name="hub_rr" pos="-1.32 -0.75 0.35">
-        <joint name="susp_rr" class="suspension" pos="0 0.75 -0.06" axis="-1 0 0" stiffness="3738" springref="-0.147253" damping="1525"/>
+        <joint name="susp_rr" class="suspension" pos="0 0.75 -0.08" axis="-1 0 0" stiffness="3738" springref="-0.147253" damping="1525"/>
         <inertial pos="0 0 0" mass="22.5" diaginertia="0.4 0.4 0.4"/>
         <body name="wheel_rr">
           <joint name="spin_rr" class="spin"/>
