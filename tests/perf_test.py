@@ -1,0 +1,19 @@
+"""Smoke test of the benchmark script bench.perf (it measures; it is not a timed test)."""
+
+from __future__ import annotations
+
+from bench.perf import main, measure
+
+
+def test_measure_reports_the_fishhook_and_bare_stepping():
+    r = measure(repeats=1, speed_kmh=40.0)
+    # 221-deg fixed fishhook: 0.5 + 3 x 221/720 + 0.25 + 3 + 221/45 + 1 s (SPEC §5, Fig. 8)
+    assert abs(r["simulated_s"] - (0.5 + 3 * 221 / 720 + 0.25 + 3 + 221 / 45 + 1)) < 0.011
+    assert r["physics_steps"] == round(r["simulated_s"] / 0.001)
+    assert r["run_s"] > 0 and r["bare_mj_step_s"] > 0
+    assert r["ratio_to_bare"] == r["run_s"] / r["bare_mj_step_s"]
+
+
+def test_cli_refuses_zero_repeats(capsys):
+    assert main(["--repeats", "0"]) == 2
+    assert capsys.readouterr().err.startswith("bench.perf: error:")
