@@ -62,6 +62,14 @@ def fake_raises(cfg: RunConfig) -> RunResult:
     return RunResult(cfg, metrics={"rolled_over": cfg.speed_kmh >= 57.3})
 
 
+def fake_slow(cfg: RunConfig) -> RunResult:
+    """fake_speed, 50 ms a run: slow enough to kill a sweep in the middle."""
+    import time
+
+    time.sleep(0.05)
+    return fake_speed(cfg)
+
+
 def drive_lattice(gen, fn):
     """Run a bare lattice search with an outcome function of the lattice index."""
     try:
@@ -243,6 +251,36 @@ def test_make_executor_refuses_bad_input():
 
 
 # ------------------------------------------------------------ CLI
+
+
+def test_cli_killed_sweep_resumes_without_redoing_runs(tmp_path):
+    import os
+    import signal
+    import time
+    from pathlib import Path
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    cmd = [sys.executable, "-m", "bench.sweep", "speed", "--ctrl", "none,h2", "--jobs", "1",
+           "--no-progress", "--out", str(tmp_path), "--run-fn", "sweep_test:fake_slow", "--json"]  # fmt: skip
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         start_new_session=True)  # fmt: skip
+    jsonl = tmp_path / "runs.jsonl"
+    t0 = time.time()
+    while time.time() - t0 < 60:
+        if jsonl.exists() and len(jsonl.read_text().splitlines()) >= 8:
+            break
+        time.sleep(0.02)
+    os.killpg(p.pid, signal.SIGKILL)  # the sweep and its workers, no clean-up: as a crash
+    p.wait()
+    before = len(ResultStore(tmp_path))
+    assert 8 <= before < 30  # killed in the middle (a full sweep is ~38 runs)
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((tmp_path / "sweep.json").read_text())
+    assert rec["runs_reloaded"] == before
+    total = sum(d["runs"] for d in json.loads(r.stdout).values())
+    assert rec["runs_executed"] == total - before  # nothing finished was run again
+    assert json.loads(r.stdout)["none"]["rollover_speed_kmh"] == 57.5
 
 
 def test_cli_fake_json(tmp_path, capsys):
