@@ -134,11 +134,15 @@ class ResultStore:
     def get(self, key: str) -> RunResult | None:
         return self.results.get(key)
 
-    def add(self, result: RunResult) -> None:
-        """Record a finished run (and append it to ``runs.jsonl`` / rewrite ``runs.csv``)."""
+    def add(self, result: RunResult, *, persist: bool = True) -> None:
+        """Record a finished run (and append it to ``runs.jsonl`` / rewrite ``runs.csv``).
+
+        ``persist=False`` keeps it in memory only (a failure that is not the run's own,
+        e.g. a crashed worker pool: a resumed sweep runs it again).
+        """
         key = config_key(result.config)
         self.results[key] = result
-        if self.out_dir is None:
+        if self.out_dir is None or not persist:
             return
         line = json.dumps(result_record(result), sort_keys=True)
         with (self.out_dir / RUNS_JSONL).open("a", encoding="utf-8") as f:

@@ -24,7 +24,14 @@ import json
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    BrokenExecutor,
+    CancelledError,
+    Executor,
+    Future,
+    wait,
+)
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -144,7 +151,11 @@ def drive(
             key = config_key(cfg)
             reqs.append((k, key))
             if key not in store and key not in pending:
-                fut = executor.submit(task, cfg)
+                try:
+                    fut = executor.submit(task, cfg)
+                except (BrokenExecutor, RuntimeError) as e:  # the pool died (a worker crashed)
+                    fut = Future()
+                    fut.set_exception(e)
                 pending[key] = fut
                 by_future[fut] = key
         waiting[i] = reqs
@@ -173,6 +184,7 @@ def drive(
             for fut in done:
                 key = by_future.pop(fut)
                 pending.pop(key, None)
+                transient = False
                 try:
                     res = fut.result()
                 except Exception as e:  # noqa: BLE001 - worker crash, pickling, cancelled
@@ -183,7 +195,10 @@ def drive(
                         if kk == key
                     )
                     res = RunResult(cfg, error=f"{type(e).__name__}: {e}")
-                store.add(res)
+                    # a dead worker pool fails every pending run, not only the culprit: keep
+                    # those out of the checkpoint so that starting the sweep again retries them
+                    transient = isinstance(e, BrokenExecutor | CancelledError)
+                store.add(res, persist=not transient)
                 done_runs += 1
                 bar.update(1)
             settle()

@@ -70,6 +70,15 @@ def fake_slow(cfg: RunConfig) -> RunResult:
     return fake_speed(cfg)
 
 
+def fake_dies(cfg: RunConfig) -> RunResult:
+    """fake_speed, but the worker process dies (as a segfault would) at 60 km/h."""
+    import os
+
+    if cfg.speed_kmh == 60.0:
+        os._exit(1)
+    return fake_speed(cfg)
+
+
 def drive_lattice(gen, fn):
     """Run a bare lattice search with an outcome function of the lattice index."""
     try:
@@ -201,6 +210,23 @@ def test_failing_run_is_recorded_and_sweep_continues(tmp_path):
     # failed runs are finished runs: not redone on resume, unless asked
     assert len(ResultStore(tmp_path)) == len(store)
     assert len(ResultStore(tmp_path, retry_failed=True)) == len(store) - 2
+
+
+def test_dead_worker_pool_ends_the_sweep_and_is_retried_on_resume(tmp_path):
+    lat = Lattice(30, 100, 10, 0.5)
+    with make_executor(1) as ex:
+        out = drive(
+            speed_searches(RunConfig(), ["none"], lat), fake_dies, ex, ResultStore(tmp_path)
+        )
+    o = out[("none",)]
+    assert o.failed and all(v is not None for v in o.failed)  # reported, not raised
+    saved = [json.loads(line) for line in (tmp_path / "runs.jsonl").read_text().splitlines()]
+    assert not any("BrokenProcessPool" in (r["error"] or "") for r in saved)  # not checkpointed
+    with make_executor(1) as ex:
+        again = drive(
+            speed_searches(RunConfig(), ["none"], lat), fake_speed, ex, ResultStore(tmp_path)
+        )
+    assert again[("none",)].value == 57.5 and not again[("none",)].failed
 
 
 def test_threshold_sweep_fake():
