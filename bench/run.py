@@ -302,6 +302,9 @@ def main(argv: list[str] | None = None) -> int:
     p = parser()
     a = p.parse_args(argv)
     prog = p.prog
+    if a.view is not None and a.no_log:
+        print(f"{prog}: error: --view needs the runs' logs (drop --no-log)", file=sys.stderr)
+        return EXIT_USAGE
     try:
         ctrls = _controllers(a.ctrl)
         base = RunConfig(
@@ -346,9 +349,6 @@ def main(argv: list[str] | None = None) -> int:
         print(summary_table(results))
     if a.view is not None:
         logs = [r.log for r in results if r.log]
-        if not logs:
-            print(f"{prog}: error: --view needs the runs' logs (drop --no-log)", file=sys.stderr)
-            return EXIT_USAGE
         from bench.view import build_recording
 
         try:
