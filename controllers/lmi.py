@@ -35,6 +35,8 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+_REG = 1e-2  # regularisation of the correlation matrix behind T (bounds cond(T))
+_FLOOR = 0.1  # smallest state scale, relative to the largest in its block
 SOLVERS = ("clarabel", "scs")
 """Solvers tried, in order, by default."""
 
@@ -118,14 +120,21 @@ def _scaling(A, B1, B2, C, D, blocks):
     """
     n, m = B2.shape
     colnorm = np.linalg.norm(D, axis=0)
-    if m and np.any(colnorm <= 0):
-        raise DesignError("the input weight D has a zero column: the H2 problem is singular")
-    tu = 1.0 / colnorm if m else np.ones(0)
+    live = colnorm > 0
+    if m and not np.any(live):
+        raise DesignError("the input weight D is zero: the H2 problem is singular")
+    tu = np.ones(m)
+    tu[live] = 1.0 / colnorm[live]
+    # an unweighted input (the u_pi of SCSW, Eq. 26) is scaled like the weighted ones
+    tu[~live] = np.exp(np.mean(np.log(tu[live]))) if m else 1.0
     B2s, Ds = B2 * tu, D * tu
     try:
         if m:
-            Kaux, _ = lqr_gain(A, B1, B2s, C, Ds)
-            Acl, Ccl = A - B2s @ Kaux, C - Ds @ Kaux
+            # auxiliary Riccati gain, only to choose the scaling: unweighted inputs get a small weight
+            Daux = np.vstack([Ds, np.diag((~live).astype(float))])
+            Caux = np.vstack([C, np.zeros((m, n))])
+            Kaux, _ = lqr_gain(A, B1, B2s, Caux, Daux)
+            Acl, Ccl = A - B2s @ Kaux, Caux - Daux @ Kaux
         else:
             Acl, Ccl = A, C
         ok = np.max(np.linalg.eigvals(Acl).real) < 0
@@ -143,52 +152,84 @@ def _scaling(A, B1, B2, C, D, blocks):
         sl = slice(i, i + nb)
         db = d[sl]
         # a state the disturbance never reaches keeps a scale near its block's
-        db = np.maximum(db, 1e-6 * max(db.max(), 1e-12 * d.max()))
+        db = np.maximum(db, _FLOOR * max(db.max(), 1e-12 * d.max()))
         Pn = P[sl, sl] / db / db[:, None]
-        T[sl, sl] = db[:, None] * np.linalg.cholesky(Pn + 1e-6 * np.eye(nb))
+        T[sl, sl] = db[:, None] * np.linalg.cholesky(Pn + _REG * np.eye(nb))
         i += nb
     cost = float(np.trace(Ccl @ P @ Ccl.T))
     return T, tu, (np.sqrt(cost) if np.isfinite(cost) and cost > 0 else 1.0)
 
 
+def _row_groups(C, D, blocks):
+    """Rows of (C, D) grouped by the one block each touches, or None if a row couples blocks.
+
+    With X, L block-diagonal and every output row reading one block only, the
+    LMI ``[[W, C X - D L], [.., X]] > 0`` splits into one small LMI per block
+    with the optimal W block-diagonal: the same optimum, a much smaller problem.
+    """
+    n_off = np.cumsum([0] + [nb for nb, _ in blocks])
+    m_off = np.cumsum([0] + [mb for _, mb in blocks])
+    groups = [[] for _ in blocks]
+    for row in range(C.shape[0]):
+        touched = [
+            k
+            for k in range(len(blocks))
+            if np.any(C[row, n_off[k] : n_off[k + 1]]) or np.any(D[row, m_off[k] : m_off[k + 1]])
+        ]
+        if len(touched) > 1:
+            return None
+        if touched:
+            groups[touched[0]].append(row)
+    return groups
+
+
 def _problem(A, B1, B2, C, D, blocks, margin):
     n, m = B2.shape
-    p = C.shape[0]
     Xs = [cp.Variable((nb, nb), symmetric=True) for nb, _ in blocks]
+    if m and any(mb == 0 for _, mb in blocks):
+        raise DesignError("every block needs at least one input")
     Ls = [cp.Variable((mb, nb)) if mb else None for nb, mb in blocks]
-    W = cp.Variable((p, p), symmetric=True)
 
     def bdiag(parts, sizes_r, sizes_c):
-        rows = []
-        for i, part in enumerate(parts):
-            row = []
-            for j in range(len(parts)):
-                if i == j:
-                    row.append(part)
-                else:
-                    row.append(np.zeros((sizes_r[i], sizes_c[j])))
-            rows.append(row)
-        return cp.bmat(rows)
+        if len(parts) == 1:
+            return parts[0]
+        return cp.bmat(
+            [
+                [part if i == j else np.zeros((sizes_r[i], sizes_c[j])) for j in range(len(parts))]
+                for i, part in enumerate(parts)
+            ]
+        )
 
     nbs = [nb for nb, _ in blocks]
-    X = Xs[0] if len(Xs) == 1 else bdiag(Xs, nbs, nbs)
+    mbs = [mb for _, mb in blocks]
+    X = bdiag(Xs, nbs, nbs)
     cons = [Xi >> 1e-3 * margin * np.eye(Xi.shape[0]) for Xi in Xs]
     lyap = A @ X + X @ A.T + B1 @ B1.T
-    CX = C @ X
     if m:
-        mbs = [mb for _, mb in blocks]
-        if any(mb == 0 for mb in mbs):
-            raise DesignError("every block needs at least one input")
-        L = Ls[0] if len(Ls) == 1 else bdiag(Ls, mbs, nbs)
+        L = bdiag(Ls, mbs, nbs)
         lyap = lyap - B2 @ L - L.T @ B2.T
-        CX = CX - D @ L
-    else:
-        L = None
     lyap = (lyap + lyap.T) / 2
     cons.append(-lyap >> margin * np.eye(n))
-    big = cp.bmat([[W, CX], [CX.T, X]])
-    cons.append((big + big.T) / 2 >> 0)
-    prob = cp.Problem(cp.Minimize(cp.trace(W)), cons)
+    groups = _row_groups(C, D, blocks) if len(blocks) > 1 else None
+    if groups is None:  # one W over all outputs
+        parts = [(list(range(C.shape[0])), X, L if m else None, slice(0, n), slice(0, m))]
+    else:
+        n_off = np.cumsum([0] + nbs)
+        m_off = np.cumsum([0] + mbs)
+        parts = [
+            (rows, Xs[k], Ls[k], slice(n_off[k], n_off[k + 1]), slice(m_off[k], m_off[k + 1]))
+            for k, rows in enumerate(groups)
+            if rows
+        ]
+    cost = 0
+    for rows, Xk, Lk, cs, ms in parts:
+        Ck, Dk = C[np.ix_(rows, range(C.shape[1]))][:, cs], D[rows][:, ms]
+        CX = Ck @ Xk if Lk is None else Ck @ Xk - Dk @ Lk
+        Wk = cp.Variable((len(rows), len(rows)), symmetric=True)
+        big = cp.bmat([[Wk, CX], [CX.T, Xk]])
+        cons.append((big + big.T) / 2 >> 0)
+        cost = cost + cp.trace(Wk)
+    prob = cp.Problem(cp.Minimize(cost), cons)
     return prob, Xs, Ls
 
 

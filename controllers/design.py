@@ -1,0 +1,312 @@
+"""Controller designs by name: nominal H2, SCSW-H2 (the paper's "proposed") and
+the exact structured optimum, with their costs side by side and an on-disk cache.
+
+    design("h2" | "proposed" | "scsw-exact", vehicle, weights, speed_kmh=None) -> Design
+
+Every design reports, beside its gain:
+
+- ``lmi_bound``: the LMI value trace(W) (nominal H2: bound on its own H2 cost;
+  SCSW-H2: bound on the closed loop with the LMI's *block* gains, see
+  ``controllers.scsw``; scsw-exact: NaN, it has no LMI);
+- ``true_cost``: J(K), the SCSW cost of Eq. 26 under the structure of Eq. 28
+  (SPEC §4), with the S_i of the design point (from the nominal H2 loop);
+- ``h2_cost``: the plain H2 cost (Eq. 12) of K on the nominal model.
+
+``cost_table`` puts the three side by side.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers import cache
+from controllers.exact import minimise_true_cost
+from controllers.lmi import SOLVERS, DesignError, h2_lmi
+from controllers.scsw import INPUT_SENSITIVITY_WEIGHT, scsw_h2
+from controllers.sensitivity import (
+    FISHHOOK_AMPLITUDE_DEG,
+    augment,
+    h2_cost,
+    sensitivity_weights,
+    true_cost,
+)
+from models.linear import UNCERTAIN, derivatives, design_model
+from models.params import DesignWeights, VehicleParams
+
+NAMES = ("h2", "proposed", "scsw-exact")
+"""Controllers this module designs."""
+DESCRIPTIONS = {
+    "h2": "nominal H2 state feedback by LMI (Eq. 13)",
+    "proposed": "SCSW-H2 by LMI, block-diagonal Lyapunov matrix (Eq. 32)",
+    "scsw-exact": "structured SCSW optimum: true J(K) minimised over K, from the LMI gain",
+}
+
+
+@dataclass(frozen=True)
+class Design:
+    """A designed state-feedback gain and what it costs.
+
+    Attributes
+    ----------
+    controller : str
+        'h2', 'proposed' or 'scsw-exact'.
+    K : numpy.ndarray
+        (2, 5) gain, ``u = -K x``; rows M_yaw, M_roll (N m); columns vy, r,
+        phi_dot, phi, r_d (SI).
+    lmi_bound : float
+        LMI value trace(W) (NaN for scsw-exact).
+    true_cost : float
+        SCSW cost J(K) of Eq. 26 with the structure of Eq. 28.
+    h2_cost : float
+        Plain H2 cost (Eq. 12) of K on the nominal model.
+    solve_time_s : float
+        Wall time of the design when it was computed (including any designs it
+        needed that were not cached), s.
+    solver : str
+        'clarabel' / 'scs' (LMI), 'bfgs' (scsw-exact).
+    status : str
+        Solver status ('optimal'; scsw-exact: 'converged' or 'stopped').
+    vehicle, weights : str
+        Names of the parameter sets.
+    speed_kmh : float
+        Design speed, km/h.
+    S : tuple of tuple of float
+        The sensitivity weights S_i (per parameter of ``params``, per state).
+    params : tuple of str
+        Uncertain parameters of the sensitivity blocks.
+    cached : bool
+        True if this came from the on-disk cache.
+    info : dict
+        Extra facts of the design (scsw-exact: costs from each start,
+        iterations, gradient norm).
+    """
+
+    controller: str
+    K: np.ndarray
+    lmi_bound: float
+    true_cost: float
+    h2_cost: float
+    solve_time_s: float
+    solver: str
+    status: str
+    vehicle: str
+    weights: str
+    speed_kmh: float
+    S: tuple = ()
+    params: tuple = UNCERTAIN
+    cached: bool = False
+    info: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        """Plain JSON-ready dict (``gain`` is the 2x5 list; NaN becomes None)."""
+
+        def num(v):
+            return None if v is None or not math.isfinite(v) else float(v)
+
+        return {
+            "controller": self.controller,
+            "gain": [[float(v) for v in row] for row in self.K],
+            "lmi_bound": num(self.lmi_bound),
+            "true_cost": num(self.true_cost),
+            "h2_cost": num(self.h2_cost),
+            "solve_time_s": float(self.solve_time_s),
+            "solver": self.solver,
+            "status": self.status,
+            "vehicle": self.vehicle,
+            "weights": self.weights,
+            "speed_kmh": float(self.speed_kmh),
+            "params": list(self.params),
+            "S": [list(s) for s in self.S],
+            "cached": self.cached,
+            "info": self.info,
+        }
+
+
+def _from_json(d: dict) -> Design:
+    K = np.asarray(d["gain"], float)
+    if K.shape != (2, 5) or not np.all(np.isfinite(K)):
+        raise ValueError("bad gain")
+
+    def num(v):
+        return float("nan") if v is None else float(v)
+
+    return Design(
+        controller=str(d["controller"]),
+        K=K,
+        lmi_bound=num(d["lmi_bound"]),
+        true_cost=num(d["true_cost"]),
+        h2_cost=num(d["h2_cost"]),
+        solve_time_s=float(d["solve_time_s"]),
+        solver=str(d["solver"]),
+        status=str(d["status"]),
+        vehicle=str(d["vehicle"]),
+        weights=str(d["weights"]),
+        speed_kmh=float(d["speed_kmh"]),
+        S=tuple(tuple(float(v) for v in s) for s in d["S"]),
+        params=tuple(d["params"]),
+        cached=True,
+        info=dict(d.get("info", {})),
+    )
+
+
+def _speed(weights: DesignWeights, speed_kmh) -> float:
+    v = weights.design_speed_kmh if speed_kmh is None else speed_kmh
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+        raise DesignError(f"design speed must be a positive number of km/h, got {v!r}")
+    return float(v)
+
+
+def _inputs(name: str, vehicle: VehicleParams, weights: DesignWeights, speed_kmh: float) -> dict:
+    return {
+        "controller": name,
+        "vehicle": dataclasses.asdict(vehicle),
+        "weights": dataclasses.asdict(weights),
+        "speed_kmh": speed_kmh,
+        "options": {
+            "params": list(UNCERTAIN),
+            "fishhook_amplitude_deg": FISHHOOK_AMPLITUDE_DEG,
+            "input_sensitivity_weight": INPUT_SENSITIVITY_WEIGHT,
+            "solvers": list(SOLVERS),
+        },
+    }
+
+
+class _Point:
+    """The design point: model, derivatives, S_i from the nominal H2 loop, augmented system."""
+
+    def __init__(self, vehicle, weights, speed_kmh, K_h2):
+        vx = speed_kmh / 3.6
+        self.model = design_model(vehicle, vx, weights=weights)
+        derivs = derivatives(vehicle, vx)
+        S = sensitivity_weights(augment(self.model, derivs), K_h2, vehicle)
+        self.aug = augment(self.model, derivs, S)
+        self.S = tuple(tuple(float(v) for v in s) for s in S)
+
+    def costs(self, K):
+        return true_cost(self.aug, K), h2_cost(self.model, K)
+
+
+def _compute(name, vehicle, weights, speed_kmh, use_cache) -> Design:
+    t0 = time.perf_counter()
+    if name == "h2":
+        model = design_model(vehicle, speed_kmh / 3.6, weights=weights)
+        res = h2_lmi(model.A, model.B1, model.B2, model.C2, model.D22)
+        K, bound, solver, status, info = res.K, res.bound, res.solver, res.status, {}
+        point = _Point(vehicle, weights, speed_kmh, K)
+    else:
+        h2 = design("h2", vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
+        point = _Point(vehicle, weights, speed_kmh, h2.K)
+        if name == "proposed":
+            res = scsw_h2(point.aug, point.model.D22)
+            K, bound, solver, status = res.K, res.bound, res.solver, res.status
+            info = {"input_sensitivity_weight": INPUT_SENSITIVITY_WEIGHT}
+        else:
+            prop = design("proposed", vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
+            ex = minimise_true_cost(point.aug, {"lmi": prop.K, "h2": h2.K})
+            K, bound, solver = ex.K, float("nan"), "bfgs"
+            status = "converged" if ex.converged else "stopped"
+            info = {
+                "start": ex.start,
+                "cost_by_start": ex.costs_by_start,
+                "iterations": ex.iterations,
+                "relative_gradient_norm": ex.grad_norm,
+            }
+    J, J2 = point.costs(K)
+    return Design(
+        controller=name,
+        K=np.asarray(K, float),
+        lmi_bound=float(bound),
+        true_cost=float(J),
+        h2_cost=float(J2),
+        solve_time_s=time.perf_counter() - t0,
+        solver=solver,
+        status=status,
+        vehicle=vehicle.name,
+        weights=weights.name,
+        speed_kmh=speed_kmh,
+        S=point.S,
+        params=UNCERTAIN,
+        cached=False,
+        info=info,
+    )
+
+
+def design(
+    name: str,
+    vehicle: VehicleParams,
+    weights: DesignWeights,
+    *,
+    speed_kmh: float | None = None,
+    use_cache: bool = True,
+) -> Design:
+    """Design controller ``name`` for a vehicle and weight set at a speed.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NAMES`.
+    vehicle : VehicleParams
+        Vehicle parameter set (``models.params.load_vehicle``).
+    weights : DesignWeights
+        Design weight set (``models.params.load_weights``).
+    speed_kmh : float, optional
+        Design speed, km/h; default ``weights.design_speed_kmh``.
+    use_cache : bool
+        Read and write the on-disk cache (``controllers.cache``); False designs
+        afresh and leaves the disk alone.
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    DesignError
+        Unknown name, bad speed, infeasible or untrustworthy solve.
+    """
+    if name not in NAMES:
+        raise DesignError(f"unknown controller design '{name}' (choose from: {', '.join(NAMES)})")
+    speed_kmh = _speed(weights, speed_kmh)
+    k = cache.key(_inputs(name, vehicle, weights, speed_kmh)) if use_cache else None
+    if use_cache:
+        payload = cache.load(k)
+        if payload is not None:
+            try:
+                return _from_json(payload)
+            except (KeyError, TypeError, ValueError):
+                pass  # not trustworthy: design afresh and overwrite below
+    d = _compute(name, vehicle, weights, speed_kmh, use_cache)
+    if use_cache:
+        cache.store(k, d.to_json())
+    return d
+
+
+def cost_table(
+    vehicle: VehicleParams,
+    weights: DesignWeights,
+    *,
+    speed_kmh: float | None = None,
+    names: tuple[str, ...] = NAMES,
+    use_cache: bool = True,
+) -> list[dict]:
+    """Rows {controller, lmi_bound, true_cost, h2_cost, solve_time_s, solver, status} per design."""
+    rows = []
+    for name in names:
+        d = design(name, vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
+        rows.append(
+            {
+                "controller": d.controller,
+                "lmi_bound": d.lmi_bound,
+                "true_cost": d.true_cost,
+                "h2_cost": d.h2_cost,
+                "solve_time_s": d.solve_time_s,
+                "solver": d.solver,
+                "status": d.status,
+            }
+        )
+    return rows

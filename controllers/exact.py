@@ -1,0 +1,185 @@
+"""``scsw-exact``: the structured SCSW optimum, by direct minimisation of the true cost.
+
+The SCSW-H2 LMI (Eq. 32) is a relaxation: its block-diagonal Lyapunov matrix
+lets each sensitivity block have its own gain, so the K it returns does not
+minimise the cost it was meant to, J(K) of Eq. 26 under ``G = blockdiag(K..K)``
+(Eq. 28). Here J(K) is minimised over K itself::
+
+    J(K)   = trace(Ccl P Ccl^T),        Acl P + P Acl^T + B1bar B1bar^T = 0
+    dJ/dG  = -2 (Dbar^T Ccl + B2bar^T Q) P,   Acl^T Q + Q Acl + Ccl^T Ccl = 0
+    dJ/dK  = sum of the diagonal (m x n) blocks of dJ/dG
+
+with BFGS in normalised gain units and a backtracking (Armijo) line search
+that rejects any step whose closed loop is not stable (J = inf there), so every
+iterate stabilises the augmented system. Started from the LMI gain (the
+paper's) and from the nominal H2 gain; the better local optimum is returned
+and both are recorded.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from controllers.lmi import DesignError
+from controllers.sensitivity import Augmented, closed_loop
+
+MAX_ITER = 3000
+"""Most BFGS iterations per start."""
+GTOL = 1e-7
+"""Converged when the normalised gradient norm is below GTOL * J."""
+
+
+@dataclass(frozen=True)
+class ExactResult:
+    """Result of the direct minimisation.
+
+    Attributes
+    ----------
+    K : numpy.ndarray
+        (m, n) best gain found, ``u = -K x``.
+    cost : float
+        J(K) at it.
+    start : str
+        Which start led to it ('lmi' or 'h2').
+    costs_by_start : dict
+        Final J from each start.
+    iterations : int
+        BFGS iterations of the winning run.
+    grad_norm : float
+        Relative normalised gradient norm at the end (``|g~| / J``).
+    converged : bool
+        Whether the gradient test was met (else the run stopped on no progress
+        or ``MAX_ITER``).
+    solve_time_s : float
+        Wall time of all starts, s.
+    """
+
+    K: np.ndarray
+    cost: float
+    start: str
+    costs_by_start: dict
+    iterations: int
+    grad_norm: float
+    converged: bool
+    solve_time_s: float
+
+
+def cost_and_gradient(aug: Augmented, K: np.ndarray) -> tuple[float, np.ndarray]:
+    """J(K) and dJ/dK (module docstring); (inf, nan) if the closed loop is unstable."""
+    Acl, B1, Ccl = closed_loop(aug, K)
+    if np.max(np.linalg.eigvals(Acl).real) >= 0:
+        return float("inf"), np.full_like(np.asarray(K, float), np.nan)
+    P = sla.solve_continuous_lyapunov(Acl, -B1 @ B1.T)
+    Q = sla.solve_continuous_lyapunov(Acl.T, -Ccl.T @ Ccl)
+    J = float(np.trace(Ccl @ P @ Ccl.T))
+    dG = -2.0 * (aug.D.T @ Ccl + aug.B2.T @ Q) @ P
+    n, m = aug.n, aug.m
+    dK = sum(dG[i * m : (i + 1) * m, i * n : (i + 1) * n] for i in range(len(aug.params) + 1))
+    return J, dK
+
+
+def _bfgs(aug, K0, scale):
+    """BFGS on k~ = K / scale with a stability-keeping Armijo line search."""
+
+    def f(z):
+        J, g = cost_and_gradient(aug, z.reshape(K0.shape) * scale)
+        return J, (g * scale).ravel()
+
+    z = (K0 / scale).ravel()
+    J, g = f(z)
+    if not np.isfinite(J):
+        raise DesignError("scsw-exact: the starting gain does not stabilise the augmented system")
+    H = np.eye(z.size) * (1.0 / max(np.linalg.norm(g), 1e-300)) * np.linalg.norm(z) * 1e-2
+    stall = 0
+    it = 0
+    for it in range(1, MAX_ITER + 1):
+        if np.linalg.norm(g) <= 1e-3 * GTOL * J:
+            return z.reshape(K0.shape) * scale, J, it - 1, np.linalg.norm(g) / J, True
+        p = -H @ g
+        slope = g @ p
+        if slope >= 0:  # not a descent direction: restart from steepest descent
+            H = np.eye(z.size) * np.linalg.norm(z) * 1e-2 / np.linalg.norm(g)
+            p, slope = -H @ g, -(g @ H @ g)
+        a = 1.0
+        while True:
+            Jn, gn = f(z + a * p)
+            if np.isfinite(Jn) and Jn <= J + 1e-4 * a * slope:
+                break
+            a *= 0.5
+            if a < 1e-14:
+                return (
+                    z.reshape(K0.shape) * scale,
+                    J,
+                    it,
+                    np.linalg.norm(g) / J,
+                    bool(np.linalg.norm(g) <= GTOL * J),
+                )
+        s, y = a * p, gn - g
+        sy = s @ y
+        if sy > 1e-16 * np.linalg.norm(s) * np.linalg.norm(y):
+            if it == 1:
+                H = np.eye(z.size) * sy / (y @ y)
+            rho = 1.0 / sy
+            V = np.eye(z.size) - rho * np.outer(s, y)
+            H = V @ H @ V.T + rho * np.outer(s, s)
+        stall = stall + 1 if J - Jn <= 1e-15 * J else 0
+        z, J, g = z + s, Jn, gn
+        if stall >= 10:  # no progress at rounding level: converged if the gradient is small
+            gn_rel = np.linalg.norm(g) / J
+            return z.reshape(K0.shape) * scale, J, it, gn_rel, bool(gn_rel <= GTOL)
+    return (
+        z.reshape(K0.shape) * scale,
+        J,
+        it,
+        np.linalg.norm(g) / J,
+        bool(np.linalg.norm(g) <= GTOL * J),
+    )
+
+
+def minimise_true_cost(aug: Augmented, starts: dict[str, np.ndarray]) -> ExactResult:
+    """Minimise the structured SCSW cost J(K) from each start; keep the best.
+
+    Parameters
+    ----------
+    aug : Augmented
+        Augmented system with its weights S_i.
+    starts : dict of str to numpy.ndarray
+        Named starting gains (each must stabilise the augmented loop), e.g.
+        ``{"lmi": K_scsw, "h2": K_h2}``.
+
+    Returns
+    -------
+    ExactResult
+
+    Raises
+    ------
+    DesignError
+        No start stabilises the augmented system.
+    """
+    t0 = time.perf_counter()
+    runs = {}
+    for name, K0 in starts.items():
+        K0 = np.asarray(K0, float)
+        scale = np.maximum(np.abs(K0), 1e-3 * np.abs(K0).max())
+        try:
+            runs[name] = _bfgs(aug, K0, scale)
+        except DesignError:
+            continue
+    if not runs:
+        raise DesignError("scsw-exact: no starting gain stabilises the augmented system")
+    best = min(runs, key=lambda k: runs[k][1])
+    K, J, it, gn, conv = runs[best]
+    return ExactResult(
+        K=K,
+        cost=float(J),
+        start=best,
+        costs_by_start={k: float(v[1]) for k, v in runs.items()},
+        iterations=int(it),
+        grad_norm=float(gn),
+        converged=bool(conv),
+        solve_time_s=time.perf_counter() - t0,
+    )
