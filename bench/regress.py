@@ -6,13 +6,14 @@ rollover-threshold points), prints a table old / new / difference and exits
 1 when any number moved outside the tolerance (+-1 km/h, +-10 mm), 0 when all
 hold, 2 for a usage error. ``--update`` rewrites the baseline on purpose.
 
-To fit CI, the recomputation does not rescan the whole range: each search
-starts from the baseline value (:func:`bench.search.lattice_search` with a
-hint): it probes just outside ``old +- tolerance`` (two runs decide pass or
-fail when the outcome is monotone), gallops outward if the number moved, and
-bisects to the baseline's resolution so the table shows the new value.
-``--rescan`` does the full coarse scan instead (what ``--update`` does when
-there is no baseline yet).
+The recomputation is the sweeps' own search (coarse scan of the whole range,
+then bisection: :mod:`bench.sweep`), on the settings stored in the baseline,
+so ``python -m bench.sweep`` with those settings gives the same numbers. A
+full-length run costs ~0.3-0.7 s, so the whole regression is ~170 runs, about
+a minute on 2 cores. ``--fast`` starts each search from its baseline value
+instead (:func:`bench.search.lattice_search` with a hint: probe just outside
+``old +- tolerance``, gallop outward if the number moved, bisect): about a
+third of the runs, but blind to a new rollover far below the old value.
 """
 
 from __future__ import annotations
@@ -101,7 +102,7 @@ class Row:
 
     @property
     def ok(self) -> bool:
-        if self.status in ("unresolved", "non_monotonic"):
+        if self.status == "unresolved":  # failed runs: the number is not known to the resolution
             return False
         if self.old is None or self.new is None:
             return self.old is None and self.new is None
@@ -240,8 +241,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--baseline", default=str(BASELINE), help=f"baseline file (default {BASELINE})")
     p.add_argument("--update", action="store_true", help="rewrite the baseline with the new values")
-    p.add_argument("--rescan", action="store_true", help="full coarse scans instead of starting "
-                   "from the baseline values")  # fmt: skip
+    p.add_argument("--fast", action="store_true", help="start each search from its baseline "
+                   "value instead of a full coarse scan (fewer runs)")  # fmt: skip
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPUs)")
     p.add_argument(
         "--scheduler", default=None, help="Dask scheduler tcp://host:port or 'local-dask'"
@@ -265,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             baseline, settings = None, DEFAULT_SETTINGS
         hints = None
-        if baseline is not None and not args.rescan:
+        if baseline is not None and args.fast:
             hints = {
                 "speed": dict(baseline["speed"]),
                 "threshold": {

@@ -10,9 +10,12 @@ lattice point) then a bisection (or a k-section with ``probes`` points a
 round) of the first False -> True bracket down to one lattice step. With a
 ``hint`` (the regression's baseline value) it skips the scan: it probes just
 outside ``hint +- tolerance``, gallops outward if the answer moved, then
-bisects. After every round the outcomes seen so far are checked: a False above
-a True (rolls at 70, not at 75, rolls at 80) is a non-monotonic outcome; it
-is reported with every transition and never bisected over. A run that failed
+bisects. The outcomes seen are checked: a False above a True (rolls at 70,
+not at 75, rolls at 80) is a non-monotonic outcome. It is reported (status
+``non_monotonic`` and every transition seen) and never bisected over: only
+the lowest False -> True bracket of the scan is refined, which is the
+definition's answer (the *lowest* value that rolls over), and the values above
+it are never assumed to roll. A run that failed
 (outcome None) is left out of the pattern and its neighbours are probed
 instead.
 
@@ -104,7 +107,8 @@ STATUS = {
     "found": "lowest rolling value bracketed to the resolution",
     "never": "no rollover anywhere in the searched range",
     "below_range": "rolls over already at the low end of the range",
-    "non_monotonic": "outcome turns back (rolls, then not, then rolls): not bisected",
+    "non_monotonic": "outcome turns back above the answer (rolls, then not): reported, "
+    "only the lowest bracket refined",
     "unresolved": "failed runs left the bracket wider than the resolution",
 }
 """What a :class:`SearchOutcome` status means."""
@@ -228,9 +232,10 @@ def lattice_search(
             step *= 2
             yield from ask(need)
 
+    # refine the lowest False -> True bracket only: never across a turn-back
     while True:
-        below, first_true, monotone, _ = _pattern(known)
-        if not monotone or first_true is None:
+        below, first_true, _, _ = _pattern(known)
+        if first_true is None:
             break
         ks = _probes(below, first_true, known, probes)
         if not ks:

@@ -62,8 +62,12 @@ def test_update_then_check(tmp_path, capsys):
 
     rc, out, err = _run(["--baseline", str(path), "--run-fn", "regress_test:fake"], capsys)
     assert rc == 0 and "FAIL" not in out and out.count(" ok") == 9
-    runs = int(err.split()[0])
-    assert runs < full_runs / 2  # starting from the baseline is much cheaper than the scan
+    assert int(err.split()[0]) == full_runs  # the same search as the sweep: the same runs
+    rc, out, err = _run(
+        ["--baseline", str(path), "--fast", "--run-fn", "regress_test:fake"], capsys
+    )
+    assert rc == 0 and "FAIL" not in out
+    assert int(err.split()[0]) < full_runs / 2  # starting from the baseline is much cheaper
 
     # +0.6 km/h moves every number by less than the tolerance (0.5 km/h lattice, ±1 km/h)
     rc, out, _ = _run(
@@ -71,12 +75,12 @@ def test_update_then_check(tmp_path, capsys):
     )
     assert rc == 0, out
 
-    # +6 km/h: outside tolerance, with the new values found and shown
-    rc, out, err = _run(
-        ["--baseline", str(path), "--run-fn", "regress_test:fake_big_shift"], capsys
-    )
-    assert rc == 1 and "FAIL" in out and "outside tolerance" in err
-    assert "63.5" in out  # 57.3 + 6 -> 63.5 km/h
+    # +6 km/h: outside tolerance, with the new values found and shown (either search)
+    for fast in ([], ["--fast"]):
+        args = ["--baseline", str(path), *fast, "--run-fn", "regress_test:fake_big_shift"]
+        rc, out, err = _run(args, capsys)
+        assert rc == 1 and "FAIL" in out and "outside tolerance" in err
+        assert "63.5" in out  # 57.3 + 6 -> 63.5 km/h
 
 
 def test_json_rows(tmp_path, capsys):

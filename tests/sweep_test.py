@@ -133,8 +133,11 @@ def test_search_non_monotone_is_reported_not_bisected():
     # True at coarse point 60 km/h (k=60), False at 70..80, True from 90 (k=120)
     o = drive_lattice(lattice_search(lat), lambda k: 60 <= k < 80 or k >= 120)
     assert o.status == "non_monotonic"
-    assert o.runs == 14  # the coarse scan only: no bisection over the turn-back
-    assert o.transitions == [(50.0, 60.0), (60.0, 70.0), (80.0, 90.0)]
+    assert o.value == 60.0 and o.bracket == (59.5, 60.0)  # the lowest rolling value
+    # only the lowest bracket (50, 60] km/h was refined: no run inside the turn-back region
+    coarse = {30.0 + 10 * i for i in range(14)}
+    assert all(v in coarse or 50 < v < 60 for v, _ in o.points)
+    assert (60.0, 70.0) in o.transitions and (80.0, 90.0) in o.transitions
 
 
 @pytest.mark.parametrize("hint_k", [55, 50, 58, 10, 200])
