@@ -265,3 +265,42 @@ def fig_sensitivity(sens: Mapping[str, dict[str, np.ndarray]], path: Path, dh_m:
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(f"Fig. 15  Sensitivity to CG height (central difference, ±{dh_m * 1000:g} mm)")
     return _save(fig, path)
+
+
+def fig_linear(sens: Mapping[str, object], steer: Mapping[str, object], path6: Path, path7: Path):
+    """Fig. 6 (input sensitivity per input, dB) and Fig. 7 (Bode |a_y/delta_f|, |e_r/delta_f|, dB).
+
+    Parameters
+    ----------
+    sens : mapping
+        Controller -> :class:`controllers.analysis.SensitivityResponse`.
+    steer : mapping
+        Controller (``"none"``: open loop) -> :class:`controllers.analysis.SteerResponse`.
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8), sharey=True)
+    for j, (ax, what) in enumerate(zip(axes, ("(a) yaw moment input M_yaw", "(b) roll moment input M_roll"),
+                                        strict=True)):  # fmt: skip
+        for c, s in sens.items():
+            ax.semilogx(s.freq_hz, s.per_input_db[j], label=label(c), **style(c))
+        ax.set_title(what, fontsize=9)
+        ax.set_xlabel("frequency (Hz)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("|S_jj| (dB)")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 6  Sensitivity function at the plant input, per input")
+    _save(fig, path6)
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+    for ax, attr, what in ((axes[0], "ay_db", "(a) delta_f -> a_y, dB (m/s² per rad)"),
+                           (axes[1], "er_db", "(b) delta_f -> e_r, dB (rad/s per rad)")):  # fmt: skip
+        for c, s in steer.items():
+            ax.semilogx(s.freq_hz, getattr(s, attr), label=label(c), **style(c))
+        ax.axvline(0.5, color="0.7", lw=0.8)
+        ax.set_title(what, fontsize=9)
+        ax.set_xlabel("frequency (Hz)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 7  Bode magnitudes from the steering input (grey: 0.5 Hz, the fishhook)")
+    _save(fig, path7)
+    return path6, path7

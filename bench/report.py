@@ -147,8 +147,16 @@ def paper_table(speeds: dict | None, thresholds: dict | None) -> list[dict]:
     """Rows of the SPEC §5 table, paper beside this bench.
 
     The CG-height gain is the largest ``h_ctrl / h_none - 1`` over the swept
-    speeds at which both thresholds lie inside the searched range.
+    speeds. A controller that never rolled over in the searched range gives a
+    lower bound (``*_is_bound`` True): its speed is above the range's top,
+    its CG threshold above the highest CG height run.
     """
+
+    def top(d: dict) -> float | None:
+        """Highest value run that stayed up (a lower bound when nothing rolled)."""
+        ups = [v for v, o in d.get("points", []) if o is False]
+        return max(ups) if ups else None
+
     rows = []
     base = None if not speeds or "none" not in speeds else speeds["none"]["rollover_speed_kmh"]
     for c in ("none", "h2", "proposed"):
@@ -158,16 +166,27 @@ def paper_table(speeds: dict | None, thresholds: dict | None) -> list[dict]:
                "bench_speed_kmh": bench_v,
                "bench_speed_gain_pct": None if c == "none" else _pct(bench_v, base),
                "paper_cg_gain_pct": PAPER["cg_gain_pct"].get(c), "bench_cg_gain_pct": None,
-               "bench_cg_gain_at_kmh": None}  # fmt: skip
+               "bench_cg_gain_at_kmh": None, "bench_speed_is_bound": False,
+               "bench_cg_gain_is_bound": False}  # fmt: skip
+        if bench_v is None and speeds and c in speeds and speeds[c]["status"] == "never":
+            bench_v = top(speeds[c])
+            row.update(bench_speed_kmh=bench_v, bench_speed_is_bound=True,
+                       bench_speed_gain_pct=None if c == "none" else _pct(bench_v, base))  # fmt: skip
         if thresholds and c != "none" and c in thresholds and "none" in thresholds:
             ref = {p["speed_kmh"]: p["threshold_cg_height_m"] for p in thresholds["none"]["points"]}
-            gains = [
-                (_pct(p["threshold_cg_height_m"], ref.get(p["speed_kmh"])), p["speed_kmh"])
-                for p in thresholds[c]["points"]
-            ]
-            gains = [g for g in gains if g[0] is not None]
+            gains = []
+            for p in thresholds[c]["points"]:
+                h, bound = p["threshold_cg_height_m"], False
+                if h is None and p["status"] == "never":
+                    h, bound = top(p), True
+                g = _pct(h, ref.get(p["speed_kmh"]))
+                if g is not None:
+                    gains.append((g, p["speed_kmh"], bound))
             if gains:
-                row["bench_cg_gain_pct"], row["bench_cg_gain_at_kmh"] = max(gains)
+                g, v, bound = max(gains)
+                row.update(
+                    bench_cg_gain_pct=g, bench_cg_gain_at_kmh=v, bench_cg_gain_is_bound=bound
+                )
         rows.append(row)
     return rows
 
@@ -191,9 +210,10 @@ def markdown(doc: dict) -> str:
             return f"{_f(r['paper_speed_kmh'], '{:.0f}')} km/h" if c == "none" else \
                 f"+{_f(r['paper_speed_gain_pct'], '{:.0f}')} %"  # fmt: skip
         if r["bench_speed_kmh"] is None:
-            return "none in range"
-        v = f"{_f(r['bench_speed_kmh'])} km/h"
-        return v if c == "none" else f"{v} ({_f(r['bench_speed_gain_pct'], '{:+.0f}')} %)"
+            return "—"
+        gt = "> " if r["bench_speed_is_bound"] else ""
+        v = f"{gt}{_f(r['bench_speed_kmh'])} km/h"
+        return v if c == "none" else f"{v} ({gt}{_f(r['bench_speed_gain_pct'], '{:+.0f}')} %)"
 
     L.append("| rollover speed, paper | " + " | ".join(speed_cell(c, "paper") for c in rows) + " |")
     L.append(
@@ -203,14 +223,17 @@ def markdown(doc: dict) -> str:
         ("—" if c == "none" else f"+{_f(rows[c]['paper_cg_gain_pct'], '{:.0f}')} %") for c in rows
     ]
     L.append("| rollover CG height at equal speed (max gain), paper | " + " | ".join(cg) + " |")
-    cgb = ["—" if c == "none" else (f"{_f(rows[c]['bench_cg_gain_pct'], '{:+.0f}')} % "
-           f"(at {_f(rows[c]['bench_cg_gain_at_kmh'], '{:g}')} km/h)") for c in rows]  # fmt: skip
+    cgb = ["—" if c == "none" or rows[c]["bench_cg_gain_pct"] is None else
+           (f"{'> ' if rows[c]['bench_cg_gain_is_bound'] else ''}"
+            f"{_f(rows[c]['bench_cg_gain_pct'], '{:+.0f}')} % "
+            f"(at {_f(rows[c]['bench_cg_gain_at_kmh'], '{:g}')} km/h)") for c in rows]  # fmt: skip
     L.append(
         "| rollover CG height at equal speed (max gain), this bench | " + " | ".join(cgb) + " |"
     )
     L += ["", "Rollover: onset of unstable roll (`bench.metrics`). Speeds to "
           f"{doc['speed_sweep'].get('resolution_kmh', '?')} km/h; CG heights to "
-          f"{doc['threshold_sweep'].get('resolution_m', '?')} m.", ""]  # fmt: skip
+          f"{doc['threshold_sweep'].get('resolution_m', '?')} m. '>': no rollover anywhere in the "
+          "searched range, so the number is a lower bound (the highest value run).", ""]  # fmt: skip
 
     sp = doc["speed_sweep"].get("result")
     if sp:
@@ -234,6 +257,11 @@ def markdown(doc: dict) -> str:
         L += ["", f"Searched CG range {doc['threshold_sweep'].get('range_m')} m.", ""]
     L += ["## SCSW cost table", ""]
     ct = doc.get("cost_table")
+    L += ["`lmi_bound`: the LMI's trace(W) (an upper bound); `true_cost`: the SCSW cost J(K) of "
+          "Eq. 26 on the augmented closed loop (Lyapunov equation); `h2_cost`: the nominal H2 "
+          "cost (Eq. 12) of the same gain. The block-diagonal LMI relaxation can leave the "
+          "proposed gain with a true SCSW cost above nominal H2's: read `true_cost`, not the "
+          "bound (SPEC §4).", ""]  # fmt: skip
     if isinstance(ct, list) and ct:
         keys = list(ct[0])
         L += ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
@@ -256,27 +284,46 @@ def markdown(doc: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def _linear(out: Path, figs: dict, doc: dict, vehicle_set: str, weight_set: str) -> None:
+def linear_data(ctrls, vehicle_set: str, weight_set: str, freq_hz=None):
+    """Fig. 6-7 data: input sensitivity per designed controller; steer responses incl. open loop."""
+    from controllers.analysis import input_sensitivity, steer_response
+    from controllers.design import design
+    from models.linear import design_model
+    from models.params import load_vehicle, load_weights
+
+    vehicle, weights = load_vehicle(vehicle_set), load_weights(weight_set)
+    sens, steer = {}, {}
+    for c in ctrls:
+        if c == "none":
+            continue
+        d = design(c, vehicle, weights)
+        model = design_model(vehicle, d.speed_kmh / 3.6, weights=weights)
+        sens[c] = input_sensitivity(model, d.K, freq_hz)
+        steer[c] = steer_response(model, d.K, freq_hz)
+        if "none" not in steer:
+            steer["none"] = steer_response(model, None, freq_hz)
+    steer = {"none": steer.pop("none"), **steer} if "none" in steer else steer
+    return sens, steer
+
+
+def _linear(out: Path, figs: dict, ctrls, vehicle_set: str, weight_set: str) -> None:
+    names = ("fig06_sensitivity_sv.png", "fig07_bode.png")
     try:
-        from controllers import analysis
-    except ImportError as e:
-        for n in ("fig06_sensitivity_sv.png", "fig07_bode.png"):
-            figs[n] = f"unavailable: {e}"
-        return
-    try:
-        data = analysis.report_data(vehicle_set, weight_set)
-        figures.fig_linear(data, out / "fig06_sensitivity_sv.png", out / "fig07_bode.png")
-        figs["fig06_sensitivity_sv.png"] = "Fig. 6 singular values of the sensitivity function"
-        figs["fig07_bode.png"] = "Fig. 7 Bode magnitudes from delta_f to a_y and e_r"
+        sens, steer = linear_data(ctrls, vehicle_set, weight_set)
+        if not sens:
+            raise ConfigError("no designed controller among --ctrl")
+        figures.fig_linear(sens, steer, out / names[0], out / names[1])
     except Exception as e:  # noqa: BLE001 - recorded in the report, never a silent figure
-        for n in ("fig06_sensitivity_sv.png", "fig07_bode.png"):
+        for n in names:
             figs[n] = f"unavailable: {type(e).__name__}: {e}"
+        return
+    figs[names[0]] = "Fig. 6 sensitivity function at the plant input, per input"
+    figs[names[1]] = "Fig. 7 Bode magnitudes from delta_f to a_y and e_r"
 
 
 def _cost_table(vehicle_set: str, weight_set: str):
     try:
         from controllers.design import cost_table
-
         from models.params import load_vehicle, load_weights
 
         return plain(cost_table(load_vehicle(vehicle_set), load_weights(weight_set)))
@@ -418,7 +465,7 @@ def make_report(args) -> dict:
             figs["fig09_thresholds.png"] = "Fig. 9 rollover thresholds"
     doc["paper_table"] = paper_table(doc["speed_sweep"].get("result"),
                                      doc["threshold_sweep"].get("result"))  # fmt: skip
-    _linear(out, figs, doc, args.params, args.weights)
+    _linear(out, figs, ctrls, args.params, args.weights)
     doc["cost_table"] = _cost_table(args.params, args.weights)
     doc["figures"] = dict(sorted(figs.items()))
     (out / "report.json").write_text(json.dumps(plain(doc), indent=2) + "\n", encoding="utf-8")

@@ -78,7 +78,9 @@ def test_paper_table_and_markdown(tmp_path):
     np.testing.assert_allclose(rows["h2"]["bench_speed_gain_pct"], 100 * (87.5 / 57.5 - 1))
     np.testing.assert_allclose(rows["h2"]["bench_cg_gain_pct"], 20.0)
     assert rows["h2"]["bench_cg_gain_at_kmh"] == 80.0
-    assert rows["proposed"]["bench_speed_gain_pct"] is None  # never rolled in range
+    # never rolled in 30-160 km/h: a lower bound from the highest speed run, 160 / 57.5 - 1
+    assert rows["proposed"]["bench_speed_is_bound"]
+    np.testing.assert_allclose(rows["proposed"]["bench_speed_gain_pct"], 100 * (160 / 57.5 - 1))
     np.testing.assert_allclose(rows["proposed"]["bench_cg_gain_pct"], 25.0)  # 0.75/0.6 at 75
     assert rows["proposed"]["paper_speed_gain_pct"] == 119.0  # paper §4: +119 %
     _png(figures.fig_speeds(speeds, tmp_path / "10.png"))
@@ -105,7 +107,8 @@ def test_report_end_to_end_real_bench(tmp_path):
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "report.json").read_text())
-    for name in ("fig09_thresholds.png", "fig10_rollover_speeds.png", "fig11_responses.png",
+    for name in ("fig06_sensitivity_sv.png", "fig07_bode.png", "fig09_thresholds.png",
+                 "fig10_rollover_speeds.png", "fig11_responses.png",
                  "fig12_moments.png", "fig13_actuators.png", "fig14_paths.png",
                  "fig15_cg_sensitivity.png"):  # fmt: skip
         _png(out / name)
