@@ -215,6 +215,9 @@ def _compute(name, vehicle, weights, speed_kmh, use_cache) -> Design:
                 "cost_by_start": ex.costs_by_start,
                 "iterations": ex.iterations,
                 "relative_gradient_norm": ex.grad_norm,
+                "fastest_pole_per_s": float(
+                    np.min(np.linalg.eigvals(point.model.A - point.model.B2 @ ex.K).real)
+                ),
             }
     J, J2 = point.costs(K)
     return Design(

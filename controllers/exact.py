@@ -28,7 +28,14 @@ from controllers.lmi import DesignError
 from controllers.sensitivity import Augmented, closed_loop
 
 MAX_ITER = 3000
-"""Most BFGS iterations per start."""
+"""Most BFGS iterations per run."""
+RESTARTS = 5
+"""Most restarts of a run that stalled before the gradient test."""
+STABILITY_MARGIN = 1e-3
+"""Every iterate keeps the closed-loop poles left of -STABILITY_MARGIN, 1/s."""
+MAX_POLE_SPEED = 1e4
+"""... and right of -MAX_POLE_SPEED, 1/s: gains that fast are beyond the actuators' lags
+(0.06-0.08 s) and make the Lyapunov solves inaccurate."""
 GTOL = 1e-7
 """Converged when the normalised gradient norm is below GTOL * J."""
 
@@ -69,13 +76,25 @@ class ExactResult:
 
 
 def cost_and_gradient(aug: Augmented, K: np.ndarray) -> tuple[float, np.ndarray]:
-    """J(K) and dJ/dK (module docstring); (inf, nan) if the closed loop is unstable."""
+    """J(K) and dJ/dK (module docstring).
+
+    (inf, nan) outside the admissible set: closed-loop poles not in
+    ``[-MAX_POLE_SPEED, -STABILITY_MARGIN)`` or Lyapunov solves that disagree.
+    """
     Acl, B1, Ccl = closed_loop(aug, K)
-    if np.max(np.linalg.eigvals(Acl).real) >= 0:
-        return float("inf"), np.full_like(np.asarray(K, float), np.nan)
+    bad = float("inf"), np.full_like(np.asarray(K, float), np.nan)
+    re = np.linalg.eigvals(Acl[: aug.n, : aug.n]).real  # the blocks share A - B2 K
+    if re.max() >= -STABILITY_MARGIN or re.min() < -MAX_POLE_SPEED:
+        return bad
     P = sla.solve_continuous_lyapunov(Acl, -B1 @ B1.T)
     Q = sla.solve_continuous_lyapunov(Acl.T, -Ccl.T @ Ccl)
     J = float(np.trace(Ccl @ P @ Ccl.T))
+    # near the stability boundary the Lyapunov solves lose accuracy: never trust a P that
+    # is not positive semi-definite (a negative "cost" would otherwise attract the search)
+    # and the two Lyapunov solves must agree on J (trace(Ccl P Ccl') = trace(B1' Q B1))
+    JQ = float(np.trace(B1.T @ Q @ B1))
+    if not (np.isfinite(J) and J >= 0 and abs(J - JQ) <= 1e-8 * J):
+        return bad
     dG = -2.0 * (aug.D.T @ Ccl + aug.B2.T @ Q) @ P
     n, m = aug.n, aug.m
     dK = sum(dG[i * m : (i + 1) * m, i * n : (i + 1) * n] for i in range(len(aug.params) + 1))
@@ -140,6 +159,25 @@ def _bfgs(aug, K0, scale):
     )
 
 
+def _gain_scale(aug: Augmented, K0: np.ndarray) -> np.ndarray:
+    """Gain units: input scale / state scale, ``scale_ij = tu_i / tx_j``.
+
+    ``tu`` from the input weights (the columns of D22), ``tx`` the state
+    standard deviations of the nominal loop closed by ``K0`` (B1 intensity 1).
+    """
+    n, m = aug.n, aug.m
+    A, B1, B2 = aug.A[:n, :n], aug.B1[:n], aug.B2[:n, :m]
+    Acl = A - B2 @ K0
+    if np.max(np.linalg.eigvals(Acl).real) >= 0:
+        raise DesignError("scsw-exact: the starting gain does not stabilise the design model")
+    P = sla.solve_continuous_lyapunov(Acl, -B1 @ B1.T)
+    tx = np.sqrt(np.clip(np.diag(P), 0, None))
+    tx = np.maximum(tx, 1e-3 * tx.max())
+    cn = np.linalg.norm(aug.D[:, :m], axis=0)
+    tu = 1.0 / np.where(cn > 0, cn, 1.0)
+    return tu[:, None] / tx[None, :]
+
+
 def minimise_true_cost(aug: Augmented, starts: dict[str, np.ndarray]) -> ExactResult:
     """Minimise the structured SCSW cost J(K) from each start; keep the best.
 
@@ -164,9 +202,18 @@ def minimise_true_cost(aug: Augmented, starts: dict[str, np.ndarray]) -> ExactRe
     runs = {}
     for name, K0 in starts.items():
         K0 = np.asarray(K0, float)
-        scale = np.maximum(np.abs(K0), 1e-3 * np.abs(K0).max())
         try:
-            runs[name] = _bfgs(aug, K0, scale)
+            scale = _gain_scale(aug, K0)
+            best_run = _bfgs(aug, K0, scale)
+            for _ in range(RESTARTS):  # a stalled run restarts with a fresh Hessian
+                if best_run[4]:
+                    break
+                again = _bfgs(aug, best_run[0], scale)
+                if again[1] >= best_run[1] * (1 - 1e-12):
+                    best_run = again if again[4] else best_run
+                    break
+                best_run = (again[0], again[1], best_run[2] + again[2], again[3], again[4])
+            runs[name] = best_run
         except DesignError:
             continue
     if not runs:

@@ -82,7 +82,8 @@ def lyapunov_cost(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> float:
     if not np.all(np.isfinite(A)) or np.max(np.linalg.eigvals(A).real) >= 0:
         return float("inf")
     P = sla.solve_continuous_lyapunov(A, -B @ B.T)
-    return float(np.trace(C @ P @ C.T))
+    J = float(np.trace(C @ P @ C.T))
+    return J if np.isfinite(J) and J >= 0 else float("inf")  # J < 0: lost accuracy
 
 
 def lqr_gain(A, B1, B2, C, D):
