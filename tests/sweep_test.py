@@ -358,14 +358,14 @@ def test_cli_help_runs():
 def _real_sweep(scheduler, out_dir):
     from bench.runner import run
 
-    # short runs (1.5 s of the fishhook) and a coarse lattice keep this to a few seconds
+    # 5 s of the fishhook (the rollover comes in the hold, ~2-4 s) on a coarse lattice
     lat = Lattice(40, 100, 20, 5)
-    base = RunConfig(duration_s=1.5)
+    base = RunConfig(duration_s=5.0)
     store = ResultStore(out_dir)
     # Dask workers as processes, like a real cluster (threads of one process would share
     # the plant's one-time native-library load; see the closing note)
     with make_executor(2, scheduler) as ex:
-        out = drive(speed_searches(base, ["none"], lat), run, ex, store)
+        out = drive(speed_searches(base, ["none", "h2"], lat), run, ex, store)
     metrics = {k: r.metrics for k, r in store.results.items()}
     return out, metrics
 
@@ -375,7 +375,8 @@ def test_real_sweep_process_pool_and_dask_agree(tmp_path):
     dask, dask_metrics = _real_sweep("local-dask", tmp_path / "dask")
     assert pool == dask
     assert pool_metrics == dask_metrics  # same runs, bit-identical metrics
-    assert all(o.status in ("found", "never", "below_range") for o in pool.values())
+    # the uncontrolled SUV rolls over between 40 and 100 km/h (~57 km/h, SPEC §5)
+    assert pool[("none",)].status == "found" and 40 < pool[("none",)].value < 100
     assert all(r.error is None for r in ResultStore(tmp_path / "pool").results.values())
 
 
