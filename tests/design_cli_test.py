@@ -85,3 +85,9 @@ def test_cost_table_rows():
     h2, prop, exact = rows
     np.testing.assert_allclose(h2["lmi_bound"], h2["h2_cost"], rtol=1e-6)
     assert exact["true_cost"] <= h2["true_cost"] and exact["true_cost"] <= prop["true_cost"]
+
+
+def test_plot_writes_a_png(tmp_path, capsys):
+    out = tmp_path / "analysis.png"
+    assert main(["--ctrl", "h2", "--plot", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
