@@ -268,10 +268,12 @@ ROWS = (
     ("final speed, km/h", lambda m: _fmt(m.get("final_speed_kmh"), ".1f")),
     ("peak M_yaw, N m", lambda m: _fmt(m.get("peak_yaw_moment_nm"), ".0f")),
     ("peak M_roll, N m", lambda m: _fmt(m.get("peak_roll_moment_nm"), ".0f")),
-    ("int |M_yaw| dt, kN m s", lambda m: _fmt(m.get("yaw_moment_integral_knms"), ".2f")),
-    ("int |M_roll| dt, kN m s", lambda m: _fmt(m.get("roll_moment_integral_knms"), ".2f")),
+    ("int |M_yaw cmd| dt, kN m s", lambda m: _fmt(m.get("yaw_moment_integral_knms"), ".2f")),
+    ("int |M_z brakes| dt, kN m s", lambda m: _fmt(m.get("brake_yaw_moment_integral_knms"), ".2f")),
+    ("int |M_roll cmd| dt, kN m s", lambda m: _fmt(m.get("roll_moment_integral_knms"), ".2f")),
     ("RMS r_d - r, deg/s", lambda m: _fmt(m.get("rms_yaw_rate_error_dps"), ".2f")),
     ("peak brake, MPa", lambda m: _fmt(m.get("peak_brake_pressure_mpa"), ".2f")),
+    ("int sum brake p dt, MPa s", lambda m: _fmt(m.get("brake_pressure_integral_mpas"), ".1f")),
 )
 
 

@@ -131,7 +131,7 @@ def build(config: RunConfig):
     return vehicle, weights, plant, scenario, controller, callback, control_dt
 
 
-def control_metrics(trace, end_time_s: float | None = None) -> dict:
+def control_metrics(trace, end_time_s: float | None = None, track_m: float | None = None) -> dict:
     """Controller effort and tracking of a run, beside :func:`bench.metrics.metrics`.
 
     Over the driven part of the run (``t <= end_time_s``, e.g. the rollover
@@ -139,6 +139,11 @@ def control_metrics(trace, end_time_s: float | None = None) -> dict:
 
     - ``yaw_moment_integral_knms``, ``roll_moment_integral_knms``: time
       integrals of ``|M_yaw|``, ``|M_roll|`` demanded, kN m s;
+    - ``brake_yaw_moment_integral_knms``: time integral of ``|sum_i -y_i F_x,i|``,
+      the yaw moment the longitudinal tyre forces actually make (``y_i`` = +-t/2,
+      ``t`` = ``track_m``), kN m s (None without the ``fx_*`` columns);
+    - ``brake_pressure_integral_mpas``: time integral of the sum of the four
+      actual (lagged, ABS-modulated) brake pressures, MPa s;
     - ``rms_yaw_rate_error_dps``: RMS of ``r_d - r``, deg/s (None without a reference);
     - ``speed_loss_kmh``: entry minus last speed of that part, km/h.
     """
@@ -156,9 +161,20 @@ def control_metrics(trace, end_time_s: float | None = None) -> dict:
     err = col("yaw_rate_ref") - col("yaw_rate")
     ok = np.isfinite(err)
     speed = col("speed") if "speed" in trace else col("vx")
+    corners = ("fl", "fr", "rl", "rr")
+    if track_m is None:
+        track_m = trace.meta.get("track_m") if hasattr(trace, "meta") else None
+    brake_mz = None
+    if track_m is not None and all(f"fx_{c}" in trace for c in corners):
+        y = 0.5 * float(track_m) * np.array([1.0, -1.0, 1.0, -1.0])
+        fx = np.stack([col(f"fx_{c}") for c in corners], axis=1)
+        brake_mz = integral(-(fx * y).sum(axis=1))
+    pressure = sum(col(f"brake_pressure_{c}") for c in corners)
     return {
         "yaw_moment_integral_knms": integral(col("yaw_moment_cmd")),
         "roll_moment_integral_knms": integral(col("roll_moment_cmd")),
+        "brake_yaw_moment_integral_knms": brake_mz,
+        "brake_pressure_integral_mpas": integral(pressure) / 1e3,
         "rms_yaw_rate_error_dps": (
             math.degrees(float(np.sqrt(np.mean(err[ok] ** 2)))) if ok.any() else None
         ),
@@ -294,7 +310,7 @@ def run_with_trace(
             meta={"controller": config.controller, "abs": ABS_ENABLED and callback is not None},
         )
         m = dict(run_metrics(trace, cg_height_m=plant.cg_height_m, track_m=vehicle.track))
-        m.update(control_metrics(trace, m.get("rollover_time_s")))
+        m.update(control_metrics(trace, m.get("rollover_time_s"), vehicle.track))
     except BaseException as e:
         if sink is not None:
             sink.abort(f"{type(e).__name__}: {e}")

@@ -170,7 +170,12 @@ def cg_sensitivity(ctrl, rel=0.02):
 def _claim(name, h2, prop):
     mh, mp = h2.metrics, prop.metrics
     return {
-        "more yaw moment": mp["yaw_moment_integral_knms"] > mh["yaw_moment_integral_knms"],
+        "more yaw moment (demanded)": mp["yaw_moment_integral_knms"]
+        > mh["yaw_moment_integral_knms"],
+        "more yaw moment (made by the brakes)": (
+            mp["brake_yaw_moment_integral_knms"] > mh["brake_yaw_moment_integral_knms"]
+        ),
+        "more braking": mp["brake_pressure_integral_mpas"] > mh["brake_pressure_integral_mpas"],
         "less roll moment": mp["roll_moment_integral_knms"] < mh["roll_moment_integral_knms"],
         "lower a_y": mp["peak_ay_mps2"] < mh["peak_ay_mps2"],
         "lower roll": mp["peak_roll_deg"] < mh["peak_roll_deg"],
@@ -182,10 +187,18 @@ def _claim(name, h2, prop):
 # Which of SPEC §5's claims (proposed SCSW-H2 against nominal H2) hold on this plant, as
 # measured; a claim that does not hold is an expected failure (strict: if it starts to
 # hold the test fails and this record must be updated, with the README's table).
-DOES_NOT_HOLD: dict[str, str] = {}
+DOES_NOT_HOLD: dict[str, str] = {
+    "more yaw moment (demanded)": (
+        "h2 demands more (integral 52 against 31 kN m s): in the countersteer it asks up to "
+        "26 kN m to track an r_d (Eq. 6-7, ~1 rad/s) no tyre can give, on inner wheels the ABS "
+        "must keep near zero pressure; the moment the brakes make is the proposed one's larger"
+    ),
+}
 
 CLAIMS = (
-    "more yaw moment",
+    "more yaw moment (demanded)",
+    "more yaw moment (made by the brakes)",
+    "more braking",
     "less roll moment",
     "lower a_y",
     "lower roll",
