@@ -14,15 +14,20 @@ fallback.
 
 Numerics (the reason for the scaling below): states, inputs and outputs of the
 vehicle model differ by orders of magnitude (N m inputs against rad states),
-and an interior-point solver on the raw problem returns gains far from the
-Riccati answer. The problem is solved in normalised coordinates
-(``x = Tx x~``, ``u = Tu u~``, ``z = tz z~``) with Tu making the columns of D
-unit-norm, Tx from the diagonal of the closed-loop Gramian under an auxiliary
-Riccati gain, and tz the square root of that gain's cost, so X~ ~ I and the
-optimum ~ 1. Both are diagonal (per block), so they keep the block structure.
-Strict inequalities hold with the margin ``margin`` (in those units). Every
-solve is checked afterwards: the gains must stabilise and their exact cost
-(Lyapunov equation) must not exceed the LMI bound; otherwise DesignError.
+and the closed-loop covariance under a single disturbance is nearly singular
+(condition ~1e5), so K = L X^-1 from the raw problem is far from the Riccati
+answer. The problem is solved in normalised coordinates ``x = T x~``,
+``u = Tu u~``, ``z = tz z~``: Tu makes the columns of D unit-norm (an
+unweighted input gets the geometric mean of the others), T is block-diagonal
+with full blocks, from the Cholesky factor of the (regularised) closed-loop
+covariance under an auxiliary Riccati gain, so X~ ~ I, and tz is the square
+root of that gain's cost, so the optimum ~ 1. A block-diagonal T keeps the
+block structure of X and L. Clarabel runs with tolerances 1e-10 (then its
+defaults), SCS with 1e-7. Strict inequalities hold with the margin ``margin``
+(in those units). With blocks, an output row that reads one block only goes
+into that block's own small W-LMI (the same optimum, a smaller problem).
+Every solve is checked afterwards: the gains must stabilise and their exact
+cost (Lyapunov equation) must not exceed the LMI bound; otherwise DesignError.
 """
 
 from __future__ import annotations
