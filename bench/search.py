@@ -217,12 +217,10 @@ def lattice_search(
         yield from ask([max(0, lo_k), min(lattice.n, hi_k)])
         # gallop outward until the bracket holds (a False below, a True above)
         while True:
-            below, first_true, monotone, _ = _pattern(known)
-            if not monotone:
-                break
+            below, first_true, _, _ = _pattern(known)
             need = []
-            if first_true is not None and below < 0 and min(known) > 0:
-                need.append(max(0, min(known) - 2 * step))
+            if first_true is not None and below < 0 and first_true > 0:
+                need.append(max(0, first_true - 2 * step))
             if first_true is None and max(known) < lattice.n:
                 need.append(min(lattice.n, max(known) + 2 * step))
             if not need:

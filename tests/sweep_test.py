@@ -152,6 +152,16 @@ def test_search_from_hint_agrees_with_scan(hint_k):
         assert o.runs <= 5
 
 
+def test_search_from_hint_with_turn_back_galloped_down():
+    lat = Lattice(30, 160, 10, 0.5)
+    # rolls from k=20 (40 km/h) to k=99, not from 100 to 119, rolls again from 120 (made up)
+    f = lambda k: 20 <= k < 100 or k >= 120  # noqa: E731
+    o = drive_lattice(lattice_search(lat, hint=lat.value(100), tolerance=1.0), f)
+    # the probe below the hint rolls, the one above does not: gallop down to the lowest roll
+    assert o.value == lat.value(20) and o.bracket == (lat.value(19), lat.value(20))
+    assert o.status == "non_monotonic"
+
+
 def test_search_skips_failed_runs():
     lat = Lattice(30, 160, 10, 0.5)
     o = drive_lattice(lattice_search(lat), lambda k: None if k == 50 else k >= 55)
