@@ -36,7 +36,6 @@ import time
 import warnings
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
@@ -190,6 +189,8 @@ def _row_groups(C, D, blocks):
 
 
 def _problem(A, B1, B2, C, D, blocks, margin):
+    import cvxpy as cp
+
     n, m = B2.shape
     Xs = [cp.Variable((nb, nb), symmetric=True) for nb, _ in blocks]
     if m and any(mb == 0 for _, mb in blocks):
@@ -241,6 +242,8 @@ def _problem(A, B1, B2, C, D, blocks, margin):
 
 def _solve(prob, solver):
     """Solve with one solver; Clarabel runs with tight tolerances, then its defaults."""
+    import cvxpy as cp
+
     if solver == "clarabel":
         # in the normalised units Clarabel reaches 1e-10: K agrees with Riccati to ~1e-6
         prob.solve(
@@ -296,6 +299,8 @@ def h2_lmi(
     DesignError
         Infeasible problem, or no solver returned a gain that passes the check.
     """
+    import cvxpy as cp  # here, not at the top: a cached design never pays its import
+
     t0 = time.perf_counter()
     A, B1, B2, C, D = (np.atleast_2d(np.asarray(M, float)) for M in (A, B1, B2, C, D))
     n, m = B2.shape
