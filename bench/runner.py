@@ -119,7 +119,7 @@ def build(config: RunConfig):
     plant = _plant(config, vehicle)
     control_dt = _control_dt(config, plant.physics_dt)
     try:
-        controller = make(config.controller, vehicle, weights, control_dt)
+        controller = make(config.controller, vehicle, weights, control_dt, road_mu=config.mu)
     except ValueError as e:
         raise _config_error(e) from None
     if config.controller == "none":

@@ -26,7 +26,13 @@ Controllers by name in :data:`REGISTRY` (:func:`make` builds one):
 - ``none``: no control, zero moments, ``r_d`` NaN;
 - ``h2``: nominal H2 (LMI, Eq. 13);
 - ``proposed``: SCSW-H2 from the LMI (Eq. 32), the paper's controller;
-- ``scsw-exact``: the structured SCSW optimum (true cost minimised over K).
+- ``scsw-exact``: the structured SCSW optimum (true cost minimised over K);
+- ``h2-rlim``, ``proposed-rlim``, ``scsw-exact-rlim``: the same gains with the
+  reference yaw rate bounded by ``mu g / vx`` (mu of the road; not in the
+  paper). The paper's Eq. 6-7 ask at the fishhook's 221 deg for ~1 rad/s,
+  about 2 g at 80 km/h; tracking it, the yaw-rate-error feedback brakes the
+  inner wheels in the countersteer and pushes the vehicle toward rollover
+  (README, "Closed loop").
 
 Gains come from :func:`controllers.design.design` and its on-disk cache.
 
@@ -242,7 +248,11 @@ class ControllerInfo:
     factory: Callable[..., object]
 
 
-def _designed(design_name: str, label: str):
+ROAD_MU_DEFAULT = 1.1
+"""Friction of the reference bound when a ``-rlim`` controller is built without ``road_mu`` (the paper's road)."""
+
+
+def _designed(design_name: str, label: str, bounded: bool = False):
     def factory(
         vehicle,
         weights,
@@ -251,9 +261,12 @@ def _designed(design_name: str, label: str):
         speed_kmh=None,
         use_cache: bool = True,
         yaw_ref_mu: float | None = None,
+        road_mu: float | None = None,
     ):
         from controllers.design import design
 
+        if bounded and yaw_ref_mu is None:
+            yaw_ref_mu = ROAD_MU_DEFAULT if road_mu is None else road_mu
         d = design(design_name, vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
         return StateFeedback(d.K, vehicle, control_dt, name=label, design=d, yaw_ref_mu=yaw_ref_mu)
 
@@ -279,6 +292,14 @@ REGISTRY: dict[str, ControllerInfo] = {
             "SCSW-H2 structured optimum (true cost minimised over K, from the LMI gain)",
             _designed("scsw-exact", "scsw-exact"),
         ),
+        *(
+            ControllerInfo(
+                f"{n}-rlim",
+                f"{n} with the reference yaw rate bounded by mu g / vx (not in the paper)",
+                _designed(n, f"{n}-rlim", bounded=True),
+            )
+            for n in ("h2", "proposed", "scsw-exact")
+        ),
     )
 }
 """Controller name -> :class:`ControllerInfo`."""
@@ -302,7 +323,8 @@ def make(name: str, vehicle, weights, control_dt: float, **options: object):
         Control step, s.
     **options
         ``speed_kmh`` (design speed; None: the weights'), ``use_cache``,
-        ``yaw_ref_mu`` (friction bound of r_d; None: the paper's unbounded reference).
+        ``yaw_ref_mu`` (friction bound of r_d; None: the paper's unbounded reference),
+        ``road_mu`` (the run's road friction: the bound of the ``-rlim`` variants).
 
     Returns
     -------

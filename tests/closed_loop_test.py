@@ -106,7 +106,11 @@ def test_abs_keeps_slip_in_band_and_stops_shorter_than_locked():
 
 # ---------------------------------------------------------------- runs through bench.runner
 
-CONTROLLERS = ("none", "h2", "proposed", "scsw-exact")
+
+def _controller_names():
+    from controllers.runtime import REGISTRY
+
+    return list(REGISTRY)
 
 
 def _scenario_names():
@@ -122,7 +126,7 @@ def profile_csv(tmp_path_factory):
     return str(path)
 
 
-@pytest.mark.parametrize("ctrl", CONTROLLERS)
+@pytest.mark.parametrize("ctrl", _controller_names())
 @pytest.mark.parametrize("scenario", _scenario_names())
 def test_smoke_every_scenario_and_controller(scenario, ctrl, profile_csv):
     cfg = RunConfig(
@@ -156,15 +160,17 @@ def test_fig11_outcome_none_rolls_over_h2_and_proposed_do_not(fishhook80):
     assert not m["proposed"]["rolled_over"]
 
 
-def cg_sensitivity(ctrl, rel=0.02):
-    """RMS over the run of d(roll)/d(h_cg), deg/m, by central difference of two nonlinear runs."""
-    h0 = Plant(VEH).cg_height_m
-    tr = [
-        run_with_trace(RunConfig(controller=ctrl, cg_height_m=h0 * (1 + s * rel)))[1]
-        for s in (1, -1)
+def cg_sensitivity(ctrl, h0, rel=0.02):
+    """RMS over the run of d(roll)/d(h_cg), deg/m, by central difference of two nonlinear runs.
+
+    Also returns whether either run rolled over (then the difference spans a threshold).
+    """
+    runs = [
+        run_with_trace(RunConfig(controller=ctrl, cg_height_m=h0 * (1 + s * rel))) for s in (1, -1)
     ]
-    d_roll = (tr[0]["roll"] - tr[1]["roll"]) / (2 * rel * h0)
-    return math.degrees(float(np.sqrt(np.mean(d_roll**2))))
+    d_roll = (runs[0][1]["roll"] - runs[1][1]["roll"]) / (2 * rel * h0)
+    rolled = any(res.metrics["rolled_over"] for res, _ in runs)
+    return math.degrees(float(np.sqrt(np.mean(d_roll**2)))), rolled
 
 
 def _claim(name, h2, prop):
@@ -222,5 +228,20 @@ def test_qualitative_claim(claim, fishhook80):
 @pytest.mark.parametrize("claim", [_mark("smaller CG-height sensitivity")])
 def test_qualitative_claim_cg_sensitivity(claim):
     # Fig. 15: trajectory sensitivity to CG height, here by central difference (+-2 %) of
-    # nonlinear runs, RMS of d(roll)/d(h_cg) over the run
-    assert cg_sensitivity("proposed") < cg_sensitivity("h2")
+    # nonlinear runs, RMS of d(roll)/d(h_cg) over the run. At the nominal 0.65 m h2 sits on
+    # its rollover threshold (its +2 % run rolls over), so compare at 0.60 m, where no run
+    # rolls over (measured: h2 40.7, proposed 11.5 deg/m)
+    s_h2, rolled_h2 = cg_sensitivity("h2", 0.60)
+    s_prop, rolled_prop = cg_sensitivity("proposed", 0.60)
+    assert not rolled_h2 and not rolled_prop
+    assert s_prop < s_h2
+
+
+@pytest.mark.parametrize("ctrl", ["h2", "scsw-exact"])
+def test_bounded_reference_gives_margin(ctrl):
+    # measured: with the paper's unbounded r_d, h2 and scsw-exact are at their rollover threshold
+    # at the nominal CG (0.65 m: tip-up, no rollover; 0.663 m: rollover); with r_d bounded by
+    # mu g / vx they do not roll over up to 0.72 m. Check 0.70 m both ways.
+    h = 0.70
+    assert run(RunConfig(controller=ctrl, cg_height_m=h)).metrics["rolled_over"]
+    assert not run(RunConfig(controller=f"{ctrl}-rlim", cg_height_m=h)).metrics["rolled_over"]

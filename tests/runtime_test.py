@@ -100,19 +100,24 @@ def test_no_control():
 
 
 def test_registry_names_and_unknown():
-    assert list(REGISTRY) == ["none", "h2", "proposed", "scsw-exact"]
-    with pytest.raises(ControllerError, match="choose from: none, h2, proposed, scsw-exact"):
+    assert list(REGISTRY)[:4] == ["none", "h2", "proposed", "scsw-exact"]
+    with pytest.raises(
+        ControllerError, match="choose from: none, h2, proposed, scsw-exact, h2-rlim"
+    ):
         make("lqg", VEH, W, 0.01)
     assert isinstance(make("none", VEH, W, 0.01), NoControl)
 
 
 @pytest.mark.parametrize("name", ["h2", "proposed", "scsw-exact"])
 def test_registry_builds_designed_controllers(name):
-    design = pytest.importorskip("controllers.design").design  # engineer A's module, issue 2
+    from controllers.design import design
 
     ctrl = make(name, VEH, W, 0.01)
     np.testing.assert_array_equal(ctrl.K, design(name, VEH, W).K)
-    assert ctrl.name == name
+    assert ctrl.name == name and ctrl.reference.limit is None  # the paper's unbounded r_d
+    bounded = make(f"{name}-rlim", VEH, W, 0.01, road_mu=0.8)
+    np.testing.assert_array_equal(bounded.K, ctrl.K)
+    np.testing.assert_allclose(bounded.reference.limit, 0.8 * 9.81)
     # sign sanity of the designed law: leaning right (phi > 0) asks for a negative roll moment
     _, m_roll, _ = ctrl(meas(phi=0.05))
     assert m_roll < 0
