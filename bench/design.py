@@ -92,6 +92,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--params", default="paper", help="vehicle parameter set (name or .toml)")
     parser.add_argument("--weights", default="paper", help="design weight set (name or .toml)")
     parser.add_argument("--speed-kmh", type=float, default=None, help="design speed, km/h")
+    parser.add_argument(
+        "--input-sens-weight",
+        type=float,
+        default=None,
+        metavar="RHO",
+        help="SCSW LMI weight of the sensitivity inputs u_pi relative to q5, q6 "
+        "(default 1; 0 = the printed Eq. 26, ill-posed)",
+    )
     parser.add_argument("--no-cache", action="store_true", help="design afresh, leave the cache")
     parser.add_argument("--json", action="store_true", help="one JSON object per controller")
     parser.add_argument(
@@ -105,10 +113,15 @@ def main(argv: list[str] | None = None) -> int:
         from models.params import load_vehicle, load_weights
 
         names = _names(args.ctrl)
+        extra = {}
+        if args.input_sens_weight is not None:
+            extra["input_sensitivity_weight"] = args.input_sens_weight
         vehicle = load_vehicle(args.params)
         weights = load_weights(args.weights)
         designs = [
-            design(n, vehicle, weights, speed_kmh=args.speed_kmh, use_cache=not args.no_cache)
+            design(
+                n, vehicle, weights, speed_kmh=args.speed_kmh, use_cache=not args.no_cache, **extra
+            )
             for n in names
         ]
     except ValueError as exc:

@@ -161,7 +161,7 @@ def _speed(weights: DesignWeights, speed_kmh) -> float:
     return float(v)
 
 
-def _inputs(name: str, vehicle: VehicleParams, weights: DesignWeights, speed_kmh: float) -> dict:
+def _inputs(name, vehicle, weights, speed_kmh, rho) -> dict:
     return {
         "controller": name,
         "vehicle": dataclasses.asdict(vehicle),
@@ -170,7 +170,7 @@ def _inputs(name: str, vehicle: VehicleParams, weights: DesignWeights, speed_kmh
         "options": {
             "params": list(UNCERTAIN),
             "fishhook_amplitude_deg": FISHHOOK_AMPLITUDE_DEG,
-            "input_sensitivity_weight": INPUT_SENSITIVITY_WEIGHT,
+            "input_sensitivity_weight": rho if name != "h2" else None,
             "solvers": list(SOLVERS),
         },
     }
@@ -191,7 +191,7 @@ class _Point:
         return true_cost(self.aug, K), h2_cost(self.model, K)
 
 
-def _compute(name, vehicle, weights, speed_kmh, use_cache) -> Design:
+def _compute(name, vehicle, weights, speed_kmh, use_cache, rho) -> Design:
     t0 = time.perf_counter()
     if name == "h2":
         model = design_model(vehicle, speed_kmh / 3.6, weights=weights)
@@ -202,15 +202,23 @@ def _compute(name, vehicle, weights, speed_kmh, use_cache) -> Design:
         h2 = design("h2", vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
         point = _Point(vehicle, weights, speed_kmh, h2.K)
         if name == "proposed":
-            res = scsw_h2(point.aug, point.model.D22)
+            res = scsw_h2(point.aug, point.model.D22, rho=rho)
             K, bound, solver, status = res.K, res.bound, res.solver, res.status
-            info = {"input_sensitivity_weight": INPUT_SENSITIVITY_WEIGHT}
+            info = {"input_sensitivity_weight": rho}
         else:
-            prop = design("proposed", vehicle, weights, speed_kmh=speed_kmh, use_cache=use_cache)
+            prop = design(
+                "proposed",
+                vehicle,
+                weights,
+                speed_kmh=speed_kmh,
+                use_cache=use_cache,
+                input_sensitivity_weight=rho,
+            )
             ex = minimise_true_cost(point.aug, {"lmi": prop.K, "h2": h2.K})
             K, bound, solver = ex.K, float("nan"), "bfgs"
             status = "converged" if ex.converged else "stopped"
             info = {
+                "input_sensitivity_weight_of_lmi_start": rho,
                 "start": ex.start,
                 "cost_by_start": ex.costs_by_start,
                 "iterations": ex.iterations,
@@ -246,6 +254,7 @@ def design(
     *,
     speed_kmh: float | None = None,
     use_cache: bool = True,
+    input_sensitivity_weight: float = INPUT_SENSITIVITY_WEIGHT,
 ) -> Design:
     """Design controller ``name`` for a vehicle and weight set at a speed.
 
@@ -262,6 +271,10 @@ def design(
     use_cache : bool
         Read and write the on-disk cache (``controllers.cache``); False designs
         afresh and leaves the disk alone.
+    input_sensitivity_weight : float
+        rho of the SCSW-H2 LMI (``controllers.scsw``): weight of the sensitivity
+        inputs u_pi relative to q5, q6; 0 is the printed Eq. 26 (ill-posed).
+        Used by 'proposed' and by the LMI start of 'scsw-exact'.
 
     Returns
     -------
@@ -275,7 +288,16 @@ def design(
     if name not in NAMES:
         raise DesignError(f"unknown controller design '{name}' (choose from: {', '.join(NAMES)})")
     speed_kmh = _speed(weights, speed_kmh)
-    k = cache.key(_inputs(name, vehicle, weights, speed_kmh)) if use_cache else None
+    rho = input_sensitivity_weight
+    if (
+        isinstance(rho, bool)
+        or not isinstance(rho, int | float)
+        or not math.isfinite(rho)
+        or rho < 0
+    ):
+        raise DesignError(f"input_sensitivity_weight must be a number >= 0, got {rho!r}")
+    rho = float(rho)
+    k = cache.key(_inputs(name, vehicle, weights, speed_kmh, rho)) if use_cache else None
     if use_cache:
         payload = cache.load(k)
         if payload is not None:
@@ -283,7 +305,7 @@ def design(
                 return _from_json(payload)
             except (KeyError, TypeError, ValueError):
                 pass  # not trustworthy: design afresh and overwrite below
-    d = _compute(name, vehicle, weights, speed_kmh, use_cache)
+    d = _compute(name, vehicle, weights, speed_kmh, use_cache, rho)
     if use_cache:
         cache.store(k, d.to_json())
     return d

@@ -256,7 +256,7 @@ def _solve(prob, solver):
         if prob.status != cp.OPTIMAL:
             prob.solve(solver=cp.CLARABEL)
     elif solver == "scs":
-        prob.solve(solver=cp.SCS, eps_abs=1e-7, eps_rel=1e-7, max_iters=200_000)
+        prob.solve(solver=cp.SCS, eps_abs=1e-7, eps_rel=1e-7, max_iters=50_000)
     else:
         raise DesignError(f"unknown LMI solver '{solver}' (choose from: {', '.join(SOLVERS)})")
     return prob.status

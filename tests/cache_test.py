@@ -91,3 +91,12 @@ def test_bad_speed_is_a_design_error(bad, tmp_cache):
 def test_unknown_design_is_a_design_error():
     with pytest.raises(DesignError, match="choose from: h2, proposed, scsw-exact"):
         design("lqg", VEH, W)
+
+
+def test_input_sensitivity_weight_is_a_design_input(tmp_cache):
+    a = design("proposed", VEH, W)
+    b = design("proposed", VEH, W, input_sensitivity_weight=0.5)
+    assert not b.cached and b.info["input_sensitivity_weight"] == 0.5
+    assert not np.allclose(a.K, b.K)
+    with pytest.raises(DesignError, match="input_sensitivity_weight"):
+        design("proposed", VEH, W, input_sensitivity_weight=-1.0)
