@@ -102,41 +102,55 @@ def closed_loop_benchmark(
 ) -> dict:
     """Wall time, real-time factor and callback cost of the 10 s fishhook per controller.
 
+    The controllers' runs are interleaved (none, h2, proposed, none, ...) so that
+    a load change on a shared machine hits them alike; the best (minimum) of
+    the repeats estimates the intrinsic cost, the median is reported beside it.
+
     Returns
     -------
     dict
-        ``{"duration_s", "control_hz", "bare_mj_step_s", "runs": {ctrl: {...}}}``
-        with per controller ``wall_s`` (median), ``wall_runs_s``,
-        ``real_time_factor``, ``ratio_to_none``, ``ratio_to_bare_step``,
-        ``callback_us`` (one control call) and ``rolled_over``.
+        ``{"duration_s", "control_hz", "bare_mj_step_s", "physics_steps", "runs": {ctrl: {...}}}``
+        with per controller ``wall_s`` (best), ``wall_median_s``, ``wall_runs_s``,
+        ``real_time_factor`` (of the best), ``ratio_to_none`` (best / best of none),
+        ``ratio_to_bare_step``, ``callback_us`` (one control call) and ``rolled_over``.
     """
-    out: dict = {"duration_s": duration_s, "control_hz": control_hz, "runs": {}}
-    bare = None
-    for ctrl in controllers:
-        cfg = RunConfig(
-            scenario="fishhook", controller=ctrl, duration_s=duration_s, control_hz=control_hz
-        )
-        walls, trace, plant = [], None, None
-        _timed_run(cfg)  # warm-up (design cache, imports)
-        for _ in range(repeats):
-            w, trace, plant = _timed_run(cfg)
-            walls.append(w)
-        if bare is None:
-            steps = round(float(trace["t"][-1] - trace["t"][0]) / plant.physics_dt)
-            bare = statistics.median(bare_step_time(plant, steps) for _ in range(repeats))
-            out["bare_mj_step_s"] = bare
-            out["physics_steps"] = steps
-        from bench.metrics import metrics
+    from bench.metrics import metrics
 
-        wall = statistics.median(walls)
-        out["runs"][ctrl] = {
+    out: dict = {"duration_s": duration_s, "control_hz": control_hz, "runs": {}}
+    cfgs = {
+        c: RunConfig(
+            scenario="fishhook", controller=c, duration_s=duration_s, control_hz=control_hz
+        )
+        for c in controllers
+    }
+    walls: dict[str, list[float]] = {c: [] for c in controllers}
+    last: dict[str, tuple] = {}
+    for c in controllers:
+        _timed_run(cfgs[c])  # warm-up (design cache, imports)
+    for _ in range(repeats):
+        for c in controllers:
+            w, trace, plant = _timed_run(cfgs[c])
+            walls[c].append(w)
+            last[c] = (trace, plant)
+    trace0, plant0 = last[controllers[0]]
+    steps = round(float(trace0["t"][-1] - trace0["t"][0]) / plant0.physics_dt)
+    bare = min(bare_step_time(plant0, steps) for _ in range(repeats))
+    out["bare_mj_step_s"] = bare
+    out["physics_steps"] = steps
+    for c in controllers:
+        trace, plant = last[c]
+        wall = min(walls[c])
+        out["runs"][c] = {
             "wall_s": wall,
-            "wall_runs_s": walls,
+            "wall_median_s": statistics.median(walls[c]),
+            "wall_runs_s": walls[c],
             "real_time_factor": float(trace["t"][-1]) / wall,
             "ratio_to_bare_step": wall / bare if bare else float("nan"),
-            "callback_us": callback_cost(cfg, trace) * 1e6,
+            "callback_us": callback_cost(cfgs[c], trace) * 1e6,
             "rolled_over": bool(
-                metrics(trace, cg_height_m=plant.cg_height_m, track_m=1.5).get("rolled_over")
+                metrics(trace, cg_height_m=plant.cg_height_m, track_m=plant.vehicle.track)[
+                    "rolled_over"
+                ]
             ),
         }
     base = out["runs"].get("none", {}).get("wall_s")
@@ -150,7 +164,9 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m bench.perf_closed", description=__doc__.split("\n")[0]
     )
     p.add_argument("--ctrl", default="none,h2,proposed", help="controllers, comma-separated")
-    p.add_argument("--repeats", type=int, default=5, help="timed runs per controller (median)")
+    p.add_argument(
+        "--repeats", type=int, default=5, help="timed runs per controller (best and median)"
+    )
     p.add_argument("--duration-s", type=float, default=10.0, help="run length, s")
     p.add_argument("--control-hz", type=float, default=100.0, help="control rate, Hz")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
@@ -164,12 +180,14 @@ def main(argv: list[str] | None = None) -> int:
         f"{res['physics_steps']} steps: {res['bare_mj_step_s'] * 1e3:.1f} ms"
     )
     print(
-        f"{'controller':12s} {'wall ms':>8s} {'x real time':>11s} {'/ none':>7s} {'/ bare':>7s} {'call us':>8s}"
+        f"{'controller':12s} {'best ms':>8s} {'median ms':>9s} {'x real time':>11s} "
+        f"{'/ none':>7s} {'/ bare':>7s} {'call us':>8s}"
     )
     for c, r in res["runs"].items():
         print(
-            f"{c:12s} {r['wall_s'] * 1e3:8.1f} {r['real_time_factor']:11.1f} "
-            f"{r['ratio_to_none']:7.3f} {r['ratio_to_bare_step']:7.2f} {r['callback_us']:8.1f}"
+            f"{c:12s} {r['wall_s'] * 1e3:8.1f} {r['wall_median_s'] * 1e3:9.1f} "
+            f"{r['real_time_factor']:11.1f} {r['ratio_to_none']:7.3f} "
+            f"{r['ratio_to_bare_step']:7.2f} {r['callback_us']:8.1f}"
         )
     return 0
 
