@@ -153,7 +153,9 @@ def fishhook80():
 
 
 def test_fig11_outcome_none_rolls_over_h2_and_proposed_do_not(fishhook80):
-    # Yim & Park (2011) Fig. 11: the uncontrolled vehicle rolls over at 80 km/h, both controllers prevent it
+    # Yim & Park (2011) Fig. 11: the uncontrolled vehicle rolls over at 80 km/h, both controllers
+    # prevent it. On this plant h2 holds by a hair (tip-up; at CG 0.653 m instead of 0.65 m it
+    # rolls over: README "Closed loop" says why); a plant change may flip it, and that is news.
     m = {c: res.metrics for c, (res, _) in fishhook80.items()}
     assert m["none"]["rolled_over"]
     assert not m["h2"]["rolled_over"]

@@ -97,10 +97,9 @@ def test_help_explains_units():
 
 
 def test_simulation_failure_exits_1(monkeypatch, capsys):
-    from bench.loop import SimulationError
-
     import bench.run
     import bench.runner
+    from bench.loop import SimulationError
 
     def boom(config, **kw):
         raise SimulationError("non-finite state at t = 0.42 s\nmore detail")
