@@ -46,7 +46,10 @@ def make_executor(
         worker inherits the parent's threads). ``"local-dask"``: a
         ``distributed.LocalCluster`` with ``jobs`` single-threaded workers.
         ``"tcp://host:port"`` (or any Dask address): an existing cluster,
-        through ``Client(address).get_executor()``.
+        through ``Client(address).get_executor()``. Its workers must be able
+        to import this project (``pip install -e .`` on every worker, same
+        version): a worker that cannot fails every run it gets, and the
+        sweep records the error of each.
     dask_processes : bool
         For ``local-dask``: workers are processes (True) or threads of this
         process (False; cheaper to start, used by tests).

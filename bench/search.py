@@ -109,7 +109,8 @@ STATUS = {
     "below_range": "rolls over already at the low end of the range",
     "non_monotonic": "outcome turns back above the answer (rolls, then not): reported, "
     "only the lowest bracket refined",
-    "unresolved": "failed runs left the bracket wider than the resolution",
+    "unresolved": "failed runs left the answer open (bracket wider than the resolution, "
+    "or nothing rolled but some runs failed)",
 }
 """What a :class:`SearchOutcome` status means."""
 
@@ -245,7 +246,8 @@ def lattice_search(
     if not monotone:
         status = "non_monotonic"
     elif first_true is None:
-        status = "never"
+        # "never" only if every run stayed up; a failed run might have rolled over
+        status = "unresolved" if any(o is None for o in known.values()) else "never"
     elif first_true == 0:
         status = "below_range"
     elif first_true - below == 1:

@@ -45,6 +45,12 @@ CRITERIA = ("rolled_over", "tip_up")
 """Metrics a sweep may search on: rollover (onset of unstable roll) or NHTSA tip-up."""
 
 
+def one_line(exc: BaseException, limit: int = 300) -> str:
+    """An exception's message on one line (lines joined, cut to ``limit`` characters)."""
+    text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def call_run(run_fn: RunFn, config: RunConfig) -> RunResult:
     """``run_fn(config)``, with any exception turned into a RunResult holding the error.
 
@@ -54,7 +60,7 @@ def call_run(run_fn: RunFn, config: RunConfig) -> RunResult:
     try:
         res = run_fn(config)
     except Exception as e:  # noqa: BLE001 - any failure of one run is data for the sweep
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        msg = one_line(e)
         return RunResult(
             config, error=f"{type(e).__name__}: {msg}", wall_time_s=time.perf_counter() - t0
         )
@@ -194,7 +200,7 @@ def drive(
                         for k, kk in reqs
                         if kk == key
                     )
-                    res = RunResult(cfg, error=f"{type(e).__name__}: {e}")
+                    res = RunResult(cfg, error=f"{type(e).__name__}: {one_line(e)}")
                     # a dead worker pool fails every pending run, not only the culprit: keep
                     # those out of the checkpoint so that starting the sweep again retries them
                     transient = isinstance(e, BrokenExecutor | CancelledError)

@@ -169,6 +169,14 @@ def test_search_skips_failed_runs():
     assert 55.0 in o.failed
 
 
+def test_search_all_failed_is_unresolved_not_never():
+    lat = Lattice(30, 160, 10, 0.5)
+    assert drive_lattice(lattice_search(lat), lambda k: None).status == "unresolved"
+    # nothing rolled, but one run failed: it might have rolled over
+    o = drive_lattice(lattice_search(lat), lambda k: None if k == 100 else False)
+    assert o.status == "unresolved" and o.value is None
+
+
 # ------------------------------------------------------------ drive, checkpoint
 
 
@@ -219,7 +227,7 @@ def test_failing_run_is_recorded_and_sweep_continues(tmp_path):
     failed = [json.loads(line) for line in (tmp_path / "runs.jsonl").read_text().splitlines()]
     failed = [r for r in failed if r["error"]]
     assert len(failed) == 2  # 60 km/h for each controller
-    assert failed[0]["error"] == "RuntimeError: plant blew up"  # one line
+    assert failed[0]["error"] == "RuntimeError: plant blew up second line of the traceback"
     # failed runs are finished runs: not redone on resume, unless asked
     assert len(ResultStore(tmp_path)) == len(store)
     assert len(ResultStore(tmp_path, retry_failed=True)) == len(store) - 2
