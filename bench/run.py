@@ -221,9 +221,9 @@ def record(res) -> dict:
         "controller": c.controller,
         "scenario": c.scenario,
         "speed_kmh": c.speed_kmh,
-        "cg_height_m": c.cg_height_m,
+        "cg_height_m": c.cg_height_m if c.cg_height_m is not None else num("cg_height_m"),
         "mu": c.mu,
-        "amplitude_deg": c.amplitude_deg,
+        "amplitude_deg": c.amplitude_deg if c.amplitude_deg is not None else num("amplitude_deg"),
         "direction": c.direction,
         "control_hz": c.control_hz,
         "params": c.params,
@@ -260,6 +260,7 @@ def _event(hit, t) -> str:
 
 
 ROWS = (
+    ("CG height, m", lambda m: _fmt(m.get("cg_height_m"), ".3f")),
     ("rolled over", lambda m: _event(m.get("rolled_over"), m.get("rollover_time_s"))),
     ("tip-up", lambda m: _event(m.get("tip_up"), m.get("tip_up_time_s"))),
     ("peak roll, deg", lambda m: _fmt(m.get("peak_roll_deg"), ".1f")),

@@ -311,6 +311,10 @@ def run_with_trace(
         )
         m = dict(run_metrics(trace, cg_height_m=plant.cg_height_m, track_m=vehicle.track))
         m.update(control_metrics(trace, m.get("rollover_time_s"), vehicle.track))
+        # the values the run actually used where the config said "default"
+        m["cg_height_m"] = float(plant.cg_height_m)
+        amp = getattr(scenario, "amplitude_deg", None)
+        m["amplitude_deg"] = float(amp) if isinstance(amp, int | float) else None
     except BaseException as e:
         if sink is not None:
             sink.abort(f"{type(e).__name__}: {e}")

@@ -43,7 +43,8 @@ def test_json_schema_two_controllers(tmp_path):
             assert isinstance(r[key], typ), (key, r[key])
         assert r["log"] is None
         assert r["scenario"] == "fishhook" and r["speed_kmh"] == 80.0  # the paper's default
-        assert r["amplitude_deg"] is None  # the scenario's own 221 deg
+        assert r["amplitude_deg"] == 221.0  # the scenario's own (SPEC §5)
+        assert 0.5 <= r["cg_height_m"] <= 0.8  # the plant's calibrated default (issue 3: 0.5-0.8 m)
 
 
 def test_summary_and_logs_in_a_folder(tmp_path):
