@@ -247,3 +247,11 @@ def test_bounded_reference_gives_margin(ctrl):
     h = 0.70
     assert run(RunConfig(controller=ctrl, cg_height_m=h)).metrics["rolled_over"]
     assert not run(RunConfig(controller=f"{ctrl}-rlim", cg_height_m=h)).metrics["rolled_over"]
+
+
+@pytest.mark.parametrize("hz", [50.0, 200.0])
+@pytest.mark.parametrize("ctrl", ["proposed", "h2-rlim"])
+def test_outcome_does_not_hang_on_the_control_rate(ctrl, hz):
+    # measured: proposed and h2-rlim prevent the 80 km/h rollover at 50-500 Hz; plain h2 does
+    # at 100 Hz but not at 200 or 500 Hz (it sits on its threshold, README "Closed loop")
+    assert not run(RunConfig(controller=ctrl, control_hz=hz)).metrics["rolled_over"]
