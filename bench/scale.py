@@ -8,7 +8,10 @@ does not depend on the worker count (:func:`bench.sweep.drive`), so every
 measurement does the same work.
 
 Measure on an otherwise idle machine: other processes on the same cores
-show up directly as lost speed-up.
+show up directly as lost speed-up. The ``busy`` column separates the two
+causes: it is the share of worker time spent inside runs (the sweep's own
+scheduling efficiency); a speed-up below ``workers x busy`` comes from each
+run getting slower (``mean run s``), i.e. from CPU contention.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from bench.sweep import (
 )
 
 
-def measure(controllers, lattice, workers, run_fn, scheduler=None) -> list[dict]:
+def measure(controllers, lattice, workers, run_fn, scheduler=None, probes=1) -> list[dict]:
     """One sweep per worker count; rows of wall time, runs, throughput, speed-up."""
     from bench.checkpoint import ResultStore
     from bench.executors import make_executor
@@ -45,7 +48,7 @@ def measure(controllers, lattice, workers, run_fn, scheduler=None) -> list[dict]
             store = ResultStore(tmp)
             c0 = os.times()
             t0 = time.perf_counter()
-            out = drive(speed_searches(RunConfig(), controllers, lattice), run_fn, ex, store,
+            out = drive(speed_searches(RunConfig(), controllers, lattice, probes=probes), run_fn, ex, store,
                         progress=False)  # fmt: skip
             wall = time.perf_counter() - t0
             c1 = os.times()
@@ -57,6 +60,8 @@ def measure(controllers, lattice, workers, run_fn, scheduler=None) -> list[dict]
             "runs": runs,
             "runs_per_s_per_worker": round(runs / wall / n, 3),
             "mean_run_s": round(run_time / runs, 3),
+            # share of worker time spent inside runs: 1.0 means the sweep kept every worker busy
+            "busy": round(run_time / (n * wall), 3),
             "children_cpu_s": round((c1.children_user + c1.children_system)
                                     - (c0.children_user + c0.children_system), 2),
             "rollover_speed_kmh": {k[0]: o.value for k, o in out.items()},
@@ -82,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--resolution", type=float, default=0.5, help="resolution, km/h")
     p.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler (default: process pool)")
+    p.add_argument("--probes", type=int, default=1, help="runs per refinement round (1: bisection)")
     p.add_argument("--json", action="store_true", help="print JSON rows")
     p.add_argument("--run-fn", default=DEFAULT_RUN_FN, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -90,7 +96,9 @@ def main(argv: list[str] | None = None) -> int:
         lo, hi, st = parse_range(args.speed, "--speed")
         lattice = Lattice(lo, hi, st or args.step, args.resolution)
         ctrls = [c for c in args.ctrl.split(",") if c]
-        rows = measure(ctrls, lattice, workers, load_run_fn(args.run_fn), args.scheduler)
+        rows = measure(
+            ctrls, lattice, workers, load_run_fn(args.run_fn), args.scheduler, args.probes
+        )
     except (ConfigError, ValueError) as e:
         print(f"bench.scale: error: {e}", file=sys.stderr)
         return 2
@@ -98,11 +106,11 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(rows, indent=2))
         return 0
     print(
-        f"{'workers':>7} {'wall s':>8} {'runs':>5} {'runs/s/worker':>14} {'mean run s':>11} {'speed-up':>9}"
+        f"{'workers':>7} {'wall s':>8} {'runs':>5} {'runs/s/worker':>14} {'mean run s':>11} {'busy':>6} {'speed-up':>9}"
     )
     for r in rows:
         print(f"{r['workers']:>7} {r['wall_s']:>8.2f} {r['runs']:>5} {r['runs_per_s_per_worker']:>14.3f} "
-              f"{r['mean_run_s']:>11.3f} {r['speedup']:>8.2f}x")  # fmt: skip
+              f"{r['mean_run_s']:>11.3f} {r['busy']:>6.2f} {r['speedup']:>8.2f}x")  # fmt: skip
     print("rollover speeds:", rows[0]["rollover_speed_kmh"])
     return 0
 
