@@ -55,7 +55,7 @@ def test_summary_and_logs_in_a_folder(tmp_path):
     assert lines[0].split() == ["none", "h2"]  # side by side, one column per controller
     assert any(line.startswith("rolled over") for line in lines)
     logs = sorted(out.glob("*.mcap"))
-    assert [f.name.split("-jturn-")[1] for f in logs] == ["h2.mcap", "none.mcap"]
+    assert sorted(f.name.split("-jturn-")[1] for f in logs) == ["h2.mcap", "none.mcap"]
 
 
 def test_log_prefix(tmp_path):
