@@ -12,7 +12,10 @@ A sweep directory holds
 
 Starting a sweep again on the same directory reloads ``runs.jsonl`` and does
 not redo any run whose key is already there (failed runs too, unless asked to
-retry them).
+retry them). Each record also holds the version of the code that ran it
+(:func:`code_version`, a hash of the project's source and model files): a
+record from other code is not reused, so a sweep directory never mixes the
+plant of yesterday with today's.
 """
 
 from __future__ import annotations
@@ -30,6 +33,29 @@ from bench.config import ConfigError, RunConfig, RunResult
 
 RUNS_JSONL = "runs.jsonl"
 RUNS_CSV = "runs.csv"
+
+
+_ROOT = Path(__file__).resolve().parent.parent
+_CODE_DIRS = ("bench", "controllers", "models", "scenarios")
+_CODE_SUFFIXES = (".py", ".c", ".xml", ".toml")
+_code_version: str | None = None
+
+
+def code_version() -> str:
+    """Hash (12 hex digits) of the project's source and model files: what a run's result depends on.
+
+    Computed once per process over ``bench/``, ``controllers/``, ``models/``,
+    ``scenarios/`` (``.py``, ``.c``, ``.xml``, ``.toml``).
+    """
+    global _code_version
+    if _code_version is None:
+        h = hashlib.sha256()
+        for d in _CODE_DIRS:
+            for f in sorted((_ROOT / d).rglob("*")):
+                if f.suffix in _CODE_SUFFIXES and f.is_file() and "__pycache__" not in f.parts:
+                    h.update(str(f.relative_to(_ROOT)).encode() + b"\0" + f.read_bytes() + b"\0")
+        _code_version = h.hexdigest()[:12]
+    return _code_version
 
 
 def config_key(config: RunConfig) -> str:
@@ -63,6 +89,7 @@ def result_record(result: RunResult) -> dict:
         "wall_time_s": plain(float(result.wall_time_s)),
         "log": result.log,
         "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "code": code_version(),
     }
 
 
@@ -98,6 +125,7 @@ class ResultStore:
         self.results: dict[str, RunResult] = {}
         self.reloaded = 0
         self.skipped_lines = 0
+        self.stale = 0
         if self.out_dir is None:
             return
         try:
@@ -119,6 +147,9 @@ class ResultStore:
                 except (ValueError, KeyError, TypeError):
                     # a line cut by a kill, or from another RunConfig version: run it again
                     self.skipped_lines += 1
+                    continue
+                if rec.get("code") != code_version():
+                    self.stale += 1  # run by other code: its result may no longer hold
                     continue
                 if res.error is not None and retry_failed:
                     continue

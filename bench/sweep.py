@@ -516,6 +516,9 @@ def run_sweep(args: argparse.Namespace) -> dict:
             base, controllers, speeds, lattice, criterion=args.criterion, probes=args.probes
         )
     store = ResultStore(args.out, retry_failed=args.retry_failed)
+    if store.stale:
+        print(f"bench.sweep: {store.stale} runs in {args.out} were made by other code: "
+              "running them again", file=sys.stderr)  # fmt: skip
     t0 = time.perf_counter()
     with make_executor(args.jobs, args.scheduler) as ex:
         outcomes = drive(

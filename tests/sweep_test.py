@@ -217,6 +217,18 @@ def test_resume_does_not_redo_finished_runs(tmp_path):
     assert {c.controller for c in CALLS} == {"h2"}  # none's runs all came from the checkpoint
 
 
+def test_runs_of_other_code_are_not_reused(tmp_path):
+    lat = Lattice(30, 160, 10, 0.5)
+    with ThreadPoolExecutor(1) as ex:
+        drive(speed_searches(RunConfig(), ["none"], lat), fake_speed, ex, ResultStore(tmp_path))
+    path = tmp_path / "runs.jsonl"
+    recs = [json.loads(line) for line in path.read_text().splitlines()]
+    recs[0]["code"] = "0123456789ab"  # as if the plant had changed since this run
+    path.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    store = ResultStore(tmp_path)
+    assert store.stale == 1 and len(store) == len(recs) - 1
+
+
 def test_failing_run_is_recorded_and_sweep_continues(tmp_path):
     lat = Lattice(30, 160, 10, 0.5)
     store = ResultStore(tmp_path)
