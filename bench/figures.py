@@ -252,7 +252,9 @@ def cg_sensitivity(lo: Trace, hi: Trace, dh_m: float) -> dict[str, np.ndarray]:
     return out
 
 
-def fig_sensitivity(sens: Mapping[str, dict[str, np.ndarray]], path: Path, dh_m: float) -> Path:
+def fig_sensitivity(
+    sens: Mapping[str, dict[str, np.ndarray]], path: Path, dh_m: float, about_m: float | None = None
+) -> Path:
     """Fig. 15: trajectory sensitivity to CG height of the nonlinear runs, per controller."""
     plt = _plt()
     fig, axes = plt.subplots(len(SENSITIVITY_SIGNALS), 1, figsize=(7, 7), sharex=True)
@@ -263,7 +265,8 @@ def fig_sensitivity(sens: Mapping[str, dict[str, np.ndarray]], path: Path, dh_m:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle(f"Fig. 15  Sensitivity to CG height (central difference, ±{dh_m * 1000:g} mm)")
+    at = "" if about_m is None else f" about {about_m * 1000:g} mm"
+    fig.suptitle(f"Fig. 15  Sensitivity to CG height (central difference ±{dh_m * 1000:g} mm{at})")
     return _save(fig, path)
 
 

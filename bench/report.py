@@ -360,6 +360,10 @@ def build_parser() -> OneLineParser:
     )
     p.add_argument("--history-duration-s", type=float, default=None, help="length of Fig. 11-15, s")
     p.add_argument("--dh-m", type=float, default=0.01, help="CG step for Fig. 15, m (default 0.01)")
+    p.add_argument("--sens-cg-m", type=float, default=0.60,
+                   help="CG height about which Fig. 15 differentiates, m (default 0.60: at the "
+                   "calibrated 0.65 m nominal H2 sits on its rollover threshold, so h + dh "
+                   "rolls over and the difference measures the rollover, not a sensitivity)")  # fmt: skip
     p.add_argument("--no-sweeps", action="store_true", help="skip Fig. 9 and 10 (the costly part)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPUs)")
     p.add_argument(
@@ -406,7 +410,11 @@ def make_report(args) -> dict:
         for c, tr in traces.items():
             if c == "none":
                 continue
-            h0 = float(tr.meta.get("cg_height_m", float("nan")))
+            h0 = (
+                args.sens_cg_m
+                if args.sens_cg_m is not None
+                else float(tr.meta.get("cg_height_m", float("nan")))
+            )
             if not math.isfinite(h0):
                 doc["errors"][f"sensitivity {c}"] = "trace has no cg_height_m"
                 continue
@@ -432,8 +440,9 @@ def make_report(args) -> dict:
             if f"{c}:lo" in sens_tr and f"{c}:hi" in sens_tr
         }
         if sens:
-            figures.fig_sensitivity(sens, out / "fig15_cg_sensitivity.png", args.dh_m)
+            figures.fig_sensitivity(sens, out / "fig15_cg_sensitivity.png", args.dh_m, h0)
             figs["fig15_cg_sensitivity.png"] = "Fig. 15 trajectory sensitivity to CG height"
+            doc["cg_sensitivity_about_m"] = h0
             doc["cg_sensitivity_peak"] = {
                 c: {k: float(max(abs(v).max(), 0.0)) for k, v in s.items() if k != "t"}
                 for c, s in sens.items()
