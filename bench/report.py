@@ -255,6 +255,16 @@ def markdown(doc: dict) -> str:
                      f"({p['status']})" for p in d["points"]]  # fmt: skip
             L.append(f"| {c} | " + " | ".join(cells) + " |")
         L += ["", f"Searched CG range {doc['threshold_sweep'].get('range_m')} m.", ""]
+    sens = doc.get("cg_sensitivity_peak")
+    if sens:
+        L += [f"## Trajectory sensitivity to CG height (Fig. 15), about "
+              f"{_f(doc.get('cg_sensitivity_about_m'), '{:.3f}')} m", "",
+              "Peak of the central difference over the run, per m of CG height.", "",
+              "| controller | roll, rad/m | a_y, m/s² per m | yaw-rate error, rad/s per m |",
+              "|---|---|---|---|"]  # fmt: skip
+        for c, d in sens.items():
+            L.append(f"| {c} | {d['roll']:.3g} | {d['ay']:.3g} | {d['yaw_rate_error']:.3g} |")
+        L.append("")
     L += ["## SCSW cost table", ""]
     ct = doc.get("cost_table")
     L += ["`lmi_bound`: the LMI's trace(W) (an upper bound); `true_cost`: the SCSW cost J(K) of "
