@@ -113,3 +113,17 @@ def describe(jobs: int | None, scheduler: str | None) -> str:
     if scheduler == LOCAL_DASK:
         return f"local Dask cluster, {jobs or default_jobs()} workers"
     return f"Dask cluster at {scheduler}"
+
+
+def worker_count(executor: Executor) -> int | None:
+    """How many runs ``executor`` can do at once (None if it does not say)."""
+    n = getattr(executor, "_max_workers", None)  # ProcessPoolExecutor, ThreadPoolExecutor
+    if isinstance(n, int):
+        return n
+    client = getattr(executor, "_client", None)  # distributed's ClientExecutor
+    if client is not None:
+        try:
+            return int(sum(client.nthreads().values())) or None
+        except Exception:  # noqa: BLE001 - a cluster that cannot say: no speculation
+            return None
+    return None

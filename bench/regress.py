@@ -153,7 +153,10 @@ def recompute(
             base, [ctrl], [v], cl, criterion=crit,
             hints=None if h is None else {(ctrl, float(v)): h}, tolerance=tol["cg_height_m"],
         )  # fmt: skip
-    out = drive(searches, run_fn, executor, store, progress=progress, desc="regress")
+    from bench.executors import worker_count
+
+    out = drive(searches, run_fn, executor, store, progress=progress, desc="regress",
+                workers=worker_count(executor))  # fmt: skip
     speeds = {n[0]: o for n, o in out.items() if len(n) == 1}
     thresholds = {n: o for n, o in out.items() if len(n) == 2}
     return speeds, thresholds

@@ -386,7 +386,7 @@ def build_parser() -> OneLineParser:
 
 def make_report(args) -> dict:
     """Run everything the report needs and write it; returns the report's numbers."""
-    from bench.executors import describe, make_executor
+    from bench.executors import describe, make_executor, worker_count
     from bench.sweep import _speeds
 
     out = Path(args.out)
@@ -467,7 +467,8 @@ def make_report(args) -> dict:
             ):
                 store = ResultStore(out / "sweeps" / kind)
                 t0 = time.perf_counter()
-                res = drive(searches, run_fn, ex, store, progress=progress, desc=kind)
+                res = drive(searches, run_fn, ex, store, progress=progress, desc=kind,
+                            workers=worker_count(ex))  # fmt: skip
                 wall = time.perf_counter() - t0
                 key = "speed_sweep" if kind == "speed" else "threshold_sweep"
                 doc[key]["result"] = (

@@ -35,7 +35,9 @@ from bench.sweep import (
 )
 
 
-def measure(controllers, lattice, workers, run_fn, scheduler=None, probes=1) -> list[dict]:
+def measure(
+    controllers, lattice, workers, run_fn, scheduler=None, probes=1, speculate=True
+) -> list[dict]:
     """One sweep per worker count; rows of wall time, runs, throughput, speed-up."""
     from bench.checkpoint import ResultStore
     from bench.executors import make_executor
@@ -48,8 +50,10 @@ def measure(controllers, lattice, workers, run_fn, scheduler=None, probes=1) -> 
             store = ResultStore(tmp)
             c0 = os.times()
             t0 = time.perf_counter()
-            out = drive(speed_searches(RunConfig(), controllers, lattice, probes=probes), run_fn, ex, store,
-                        progress=False)  # fmt: skip
+            out = drive(
+                speed_searches(RunConfig(), controllers, lattice, probes=probes),
+                run_fn, ex, store, progress=False, workers=n if speculate else None,
+            )  # fmt: skip
             wall = time.perf_counter() - t0
             c1 = os.times()
         runs = len(store)
@@ -58,6 +62,7 @@ def measure(controllers, lattice, workers, run_fn, scheduler=None, probes=1) -> 
             "workers": n,
             "wall_s": round(wall, 2),
             "runs": runs,
+            "runs_asked": sum(o.runs for o in out.values()),
             "runs_per_s_per_worker": round(runs / wall / n, 3),
             "mean_run_s": round(run_time / runs, 3),
             # share of worker time spent inside runs: 1.0 means the sweep kept every worker busy
@@ -88,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler (default: process pool)")
     p.add_argument("--probes", type=int, default=1, help="runs per refinement round (1: bisection)")
+    p.add_argument("--no-speculate", action="store_true", help="no look-ahead runs on idle workers")
     p.add_argument("--json", action="store_true", help="print JSON rows")
     p.add_argument("--run-fn", default=DEFAULT_RUN_FN, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -97,8 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         lattice = Lattice(lo, hi, st or args.step, args.resolution)
         ctrls = [c for c in args.ctrl.split(",") if c]
         rows = measure(
-            ctrls, lattice, workers, load_run_fn(args.run_fn), args.scheduler, args.probes
-        )
+            ctrls, lattice, workers, load_run_fn(args.run_fn), args.scheduler, args.probes,
+            not args.no_speculate,
+        )  # fmt: skip
     except (ConfigError, ValueError) as e:
         print(f"bench.scale: error: {e}", file=sys.stderr)
         return 2

@@ -34,6 +34,18 @@ from dataclasses import dataclass, field
 from bench.config import ConfigError
 
 Outcome = bool | None
+
+
+class Ask(list):
+    """Lattice indices a search needs run now (the list), and ``spare``: indices it may
+    need next (the next bisection probe for either outcome). An executor with idle
+    workers may run the spare ones ahead; the search's path does not depend on it."""
+
+    def __init__(self, needed, spare=()):
+        super().__init__(needed)
+        self.spare = list(spare)
+
+
 SearchGen = Generator[list[int], list[Outcome], "SearchOutcome"]
 
 
@@ -199,11 +211,11 @@ def lattice_search(
     known: dict[int, Outcome] = {}
     asked = 0
 
-    def ask(ks):
+    def ask(ks, spare=()):
         nonlocal asked
         new = sorted({k for k in ks if k not in known and 0 <= k <= lattice.n})
         if new:
-            outs = yield new
+            outs = yield Ask(new, [k for k in spare if k not in known and k not in new])
             if len(outs) != len(new):
                 raise RuntimeError("search was sent the wrong number of outcomes")
             known.update(zip(new, outs, strict=True))
@@ -239,7 +251,11 @@ def lattice_search(
         ks = _probes(below, first_true, known, probes)
         if not ks:
             break
-        yield from ask(ks)
+        spare = []
+        if probes == 1:  # the next probe either way: worth running on an idle worker
+            (k,) = ks
+            spare = _probes(below, k, known, 1) + _probes(k, first_true, known, 1)
+        yield from ask(ks, spare)
 
     below, first_true, monotone, transitions = _pattern(known)
     v = lattice.value

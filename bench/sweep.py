@@ -111,6 +111,7 @@ def drive(
     *,
     progress: bool | None = None,
     desc: str = "runs",
+    workers: int | None = None,
 ) -> dict[tuple, SearchOutcome]:
     """Run searches concurrently through ``executor`` until each returns its outcome.
 
@@ -129,6 +130,11 @@ def drive(
         Checkpoint (and cache) of finished runs.
     progress : bool or None
         Show a tqdm bar on stderr (None: only when stderr is a terminal).
+    workers : int or None
+        Workers of ``executor``. Given, a worker that would otherwise idle runs
+        a search's next probe ahead (both candidates of a bisection round): the
+        answers and each search's runs are unchanged, a few extra runs are made
+        and checkpointed. None: no speculation.
     """
     from tqdm import tqdm
 
@@ -141,7 +147,9 @@ def drive(
     pending: dict[str, Future] = {}
     by_future: dict[Future, str] = {}
     waiting: dict[int, list[tuple[int, str]]] = {}  # search -> [(index, key)]
+    spares: dict[int, list[int]] = {}  # search -> indices it may ask next
     outcomes: dict[tuple, SearchOutcome] = {}
+    configs: dict[str, RunConfig] = {}
     done_runs = 0
 
     def advance(i: int, sent: list | None) -> None:
@@ -156,17 +164,33 @@ def drive(
             cfg = s.config_at(k)
             key = config_key(cfg)
             reqs.append((k, key))
-            if key not in store and key not in pending:
-                try:
-                    fut = executor.submit(task, cfg)
-                except (BrokenExecutor, RuntimeError) as e:  # the pool died (a worker crashed)
-                    fut = Future()
-                    fut.set_exception(e)
-                pending[key] = fut
-                by_future[fut] = key
+            submit(key, cfg)
         waiting[i] = reqs
+        spares[i] = list(getattr(ks, "spare", ()))
         bar.total = max(bar.total or 0, done_runs + len(pending))
         bar.refresh()
+
+    def submit(key: str, cfg: RunConfig) -> None:
+        if key in store or key in pending:
+            return
+        try:
+            fut = executor.submit(task, cfg)
+        except (BrokenExecutor, RuntimeError) as e:  # the pool died (a worker crashed)
+            fut = Future()
+            fut.set_exception(e)
+        pending[key] = fut
+        by_future[fut] = key
+        configs[key] = cfg
+
+    def speculate() -> None:
+        """Fill idle workers with the spare probes of the searches still waiting."""
+        if not workers:
+            return
+        for i in list(waiting):
+            while spares.get(i) and len(pending) < workers:
+                k = spares[i].pop(0)
+                cfg = searches[i].config_at(k)
+                submit(config_key(cfg), cfg)
 
     def settle() -> None:
         """Advance every search whose requested runs are all in the store."""
@@ -185,7 +209,8 @@ def drive(
         for i in range(len(searches)):
             advance(i, None)
         settle()
-        while pending:
+        speculate()
+        while waiting:
             done, _ = wait(list(by_future), return_when=FIRST_COMPLETED)
             for fut in done:
                 key = by_future.pop(fut)
@@ -194,12 +219,7 @@ def drive(
                 try:
                     res = fut.result()
                 except Exception as e:  # noqa: BLE001 - worker crash, pickling, cancelled
-                    cfg = next(
-                        searches[i].config_at(k)
-                        for i, reqs in waiting.items()
-                        for k, kk in reqs
-                        if kk == key
-                    )
+                    cfg = configs[key]
                     res = RunResult(cfg, error=f"{type(e).__name__}: {one_line(e)}")
                     # a dead worker pool fails every pending run, not only the culprit: keep
                     # those out of the checkpoint so that starting the sweep again retries them
@@ -208,6 +228,7 @@ def drive(
                 done_runs += 1
                 bar.update(1)
             settle()
+            speculate()
     finally:
         for fut in by_future:
             fut.cancel()
@@ -436,6 +457,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument("--retry-failed", action="store_true", help="on resume, run failed runs again")
     e.add_argument("--probes", type=int, default=1, help="runs per refinement round (1: bisection)")
+    e.add_argument(
+        "--no-speculate", action="store_true",
+        help="never run a search's next probe ahead on an idle worker",
+    )  # fmt: skip
     e.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.add_argument("--run-fn", default=DEFAULT_RUN_FN, help=argparse.SUPPRESS)
@@ -488,7 +513,7 @@ def base_config(args: argparse.Namespace, **override: object) -> RunConfig:
 
 def run_sweep(args: argparse.Namespace) -> dict:
     """Run the sweep the parsed CLI arguments describe; returns the JSON summary."""
-    from bench.executors import describe, make_executor
+    from bench.executors import describe, make_executor, worker_count
 
     controllers = [c.strip() for c in args.ctrl.split(",") if c.strip()]
     if not controllers:
@@ -528,6 +553,7 @@ def run_sweep(args: argparse.Namespace) -> dict:
             store,
             progress=False if args.no_progress else None,
             desc=args.kind,
+            workers=None if args.no_speculate else worker_count(ex),
         )
     wall = time.perf_counter() - t0
     summary = speed_summary(outcomes) if args.kind == "speed" else threshold_summary(outcomes)

@@ -274,6 +274,16 @@ def test_threshold_sweep_fake():
     np.testing.assert_allclose([p["threshold_cg_height_m"] for p in pts[1:]], [0.8, 0.7])
 
 
+def test_speculation_changes_no_answer():
+    lat = Lattice(30, 160, 10, 0.5)
+    plain_run = drive(speed_searches(RunConfig(), ["none"], lat), fake_slow, ThreadPoolExecutor(1))
+    store = ResultStore()
+    with ThreadPoolExecutor(3) as ex:
+        spec = drive(speed_searches(RunConfig(), ["none"], lat), fake_slow, ex, store, workers=3)
+    assert spec == plain_run  # same answer, same runs asked by the search
+    assert len(store) > spec[("none",)].runs  # idle workers ran next probes ahead
+
+
 def test_same_config_asked_twice_runs_once():
     lat = Lattice(30, 160, 10, 0.5)
     CALLS.clear()
