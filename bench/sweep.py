@@ -9,7 +9,7 @@ lowest CG height that rolls over (to 5 mm). Runs go through any
 checkpointed in ``--out`` as they arrive (:mod:`bench.checkpoint`) so a sweep
 started again resumes where it stopped.
 
-The search logic is pure: :func:`drive` takes searches (generators from
+The search logic is pure: :func:`bench.drive.drive` takes searches (generators from
 :func:`bench.search.lattice_search`), a ``run_fn: RunConfig -> RunResult``
 and an Executor, and returns what each search found. The real ``run_fn`` is
 ``bench.runner.run``; tests pass a deterministic fake.
@@ -23,217 +23,17 @@ import importlib
 import json
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import (
-    FIRST_COMPLETED,
-    BrokenExecutor,
-    CancelledError,
-    Executor,
-    Future,
-    wait,
-)
-from dataclasses import dataclass
+from collections.abc import Iterable
 from pathlib import Path
 
-from bench.checkpoint import ResultStore, config_key, plain
-from bench.config import ConfigError, RunConfig, RunResult
-from bench.search import Lattice, SearchGen, SearchOutcome, lattice_search
+from bench.checkpoint import ResultStore, plain
+from bench.config import ConfigError, RunConfig
+from bench.drive import RunFn, Search, call_run, drive, one_line, outcome_of  # noqa: F401 - API
+from bench.search import Lattice, SearchOutcome, lattice_search
 
-RunFn = Callable[[RunConfig], RunResult]
 DEFAULT_RUN_FN = "bench.runner:run"
 CRITERIA = ("rolled_over", "tip_up")
 """Metrics a sweep may search on: rollover (onset of unstable roll) or NHTSA tip-up."""
-
-
-def one_line(exc: BaseException, limit: int = 300) -> str:
-    """An exception's message on one line (lines joined, cut to ``limit`` characters)."""
-    text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def call_run(run_fn: RunFn, config: RunConfig) -> RunResult:
-    """``run_fn(config)``, with any exception turned into a RunResult holding the error.
-
-    Runs in the worker: a failing run is a record, never the end of the sweep.
-    """
-    t0 = time.perf_counter()
-    try:
-        res = run_fn(config)
-    except Exception as e:  # noqa: BLE001 - any failure of one run is data for the sweep
-        msg = one_line(e)
-        return RunResult(
-            config, error=f"{type(e).__name__}: {msg}", wall_time_s=time.perf_counter() - t0
-        )
-    if not isinstance(res, RunResult):
-        return RunResult(
-            config,
-            error=f"run_fn returned {type(res).__name__}, not RunResult",
-            wall_time_s=time.perf_counter() - t0,
-        )
-    return res
-
-
-def outcome_of(result: RunResult, criterion: str = "rolled_over") -> bool | None:
-    """True / False from the result's ``criterion`` metric; None if the run failed."""
-    if result.error is not None or criterion not in result.metrics:
-        return None
-    return bool(result.metrics[criterion])
-
-
-@dataclass
-class Search:
-    """One search of a sweep: a name, the generator, and how a lattice index becomes a run.
-
-    Attributes
-    ----------
-    name : tuple
-        Identifies the search in results, e.g. ``("none",)`` or ``("h2", 80.0)``.
-    gen : generator
-        From :func:`bench.search.lattice_search`.
-    config_at : callable
-        Lattice index -> RunConfig.
-    criterion : str
-        Metric that decides the outcome (one of :data:`CRITERIA`).
-    """
-
-    name: tuple
-    gen: SearchGen
-    config_at: Callable[[int], RunConfig]
-    criterion: str = "rolled_over"
-    estimate: int = 0
-
-
-def drive(
-    searches: Sequence[Search],
-    run_fn: RunFn,
-    executor: Executor,
-    store: ResultStore | None = None,
-    *,
-    progress: bool | None = None,
-    desc: str = "runs",
-    workers: int | None = None,
-) -> dict[tuple, SearchOutcome]:
-    """Run searches concurrently through ``executor`` until each returns its outcome.
-
-    Each search advances as soon as all of its own requested runs are in, so
-    its sequence of runs (and its answer) does not depend on timing or on the
-    number of workers. A config already in ``store`` is not run again; the
-    same config asked by two searches is run once.
-
-    Parameters
-    ----------
-    searches : sequence of Search
-    run_fn : callable
-        RunConfig -> RunResult; must be picklable for a process pool.
-    executor : concurrent.futures.Executor
-    store : ResultStore or None
-        Checkpoint (and cache) of finished runs.
-    progress : bool or None
-        Show a tqdm bar on stderr (None: only when stderr is a terminal).
-    workers : int or None
-        Workers of ``executor``. Given, a worker that would otherwise idle runs
-        a search's next probe ahead (both candidates of a bisection round): the
-        answers and each search's runs are unchanged, a few extra runs are made
-        and checkpointed. None: no speculation.
-    """
-    from tqdm import tqdm
-
-    store = store if store is not None else ResultStore()
-    if progress is None:
-        progress = sys.stderr.isatty()
-    total = sum(s.estimate for s in searches)
-    bar = tqdm(total=total or None, desc=desc, unit="run", disable=not progress, leave=False)
-    task = functools.partial(call_run, run_fn)
-    pending: dict[str, Future] = {}
-    by_future: dict[Future, str] = {}
-    waiting: dict[int, list[tuple[int, str]]] = {}  # search -> [(index, key)]
-    spares: dict[int, list[int]] = {}  # search -> indices it may ask next
-    outcomes: dict[tuple, SearchOutcome] = {}
-    configs: dict[str, RunConfig] = {}
-    done_runs = 0
-
-    def advance(i: int, sent: list | None) -> None:
-        s = searches[i]
-        try:
-            ks = s.gen.send(sent) if sent is not None else next(s.gen)
-        except StopIteration as stop:
-            outcomes[s.name] = stop.value
-            return
-        reqs = []
-        for k in ks:
-            cfg = s.config_at(k)
-            key = config_key(cfg)
-            reqs.append((k, key))
-            submit(key, cfg)
-        waiting[i] = reqs
-        spares[i] = list(getattr(ks, "spare", ()))
-        bar.total = max(bar.total or 0, done_runs + len(pending))
-        bar.refresh()
-
-    def submit(key: str, cfg: RunConfig) -> None:
-        if key in store or key in pending:
-            return
-        try:
-            fut = executor.submit(task, cfg)
-        except (BrokenExecutor, RuntimeError) as e:  # the pool died (a worker crashed)
-            fut = Future()
-            fut.set_exception(e)
-        pending[key] = fut
-        by_future[fut] = key
-        configs[key] = cfg
-
-    def speculate() -> None:
-        """Fill idle workers with the spare probes of the searches still waiting."""
-        if not workers:
-            return
-        for i in list(waiting):
-            while spares.get(i) and len(pending) < workers:
-                k = spares[i].pop(0)
-                cfg = searches[i].config_at(k)
-                submit(config_key(cfg), cfg)
-
-    def settle() -> None:
-        """Advance every search whose requested runs are all in the store."""
-        again = True
-        while again:
-            again = False
-            for i in list(waiting):
-                reqs = waiting[i]
-                if all(key in store for _, key in reqs):
-                    del waiting[i]
-                    sent = [outcome_of(store.get(key), searches[i].criterion) for _, key in reqs]
-                    advance(i, sent)
-                    again = True
-
-    try:
-        for i in range(len(searches)):
-            advance(i, None)
-        settle()
-        speculate()
-        while waiting:
-            done, _ = wait(list(by_future), return_when=FIRST_COMPLETED)
-            for fut in done:
-                key = by_future.pop(fut)
-                pending.pop(key, None)
-                transient = False
-                try:
-                    res = fut.result()
-                except Exception as e:  # noqa: BLE001 - worker crash, pickling, cancelled
-                    cfg = configs[key]
-                    res = RunResult(cfg, error=f"{type(e).__name__}: {one_line(e)}")
-                    # a dead worker pool fails every pending run, not only the culprit: keep
-                    # those out of the checkpoint so that starting the sweep again retries them
-                    transient = isinstance(e, BrokenExecutor | CancelledError)
-                store.add(res, persist=not transient)
-                done_runs += 1
-                bar.update(1)
-            settle()
-            speculate()
-    finally:
-        for fut in by_future:
-            fut.cancel()
-        bar.close()
-    return {s.name: outcomes[s.name] for s in searches}  # in the order asked, not of finishing
 
 
 def speed_searches(
