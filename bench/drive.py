@@ -11,6 +11,7 @@ the sweep.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import sys
 import time
@@ -57,6 +58,8 @@ def call_run(run_fn: RunFn, config: RunConfig) -> RunResult:
             error=f"run_fn returned {type(res).__name__}, not RunResult",
             wall_time_s=time.perf_counter() - t0,
         )
+    if res.wall_time_s != res.wall_time_s:  # NaN: run_fn did not time itself
+        res = dataclasses.replace(res, wall_time_s=time.perf_counter() - t0)
     return res
 
 

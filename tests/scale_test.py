@@ -1,0 +1,25 @@
+"""Smoke test of bench.scale on a deterministic fake plant (the real numbers are measured by hand)."""
+
+from __future__ import annotations
+
+import json
+
+from bench.scale import main
+
+
+def test_scale_rows(capsys):
+    # sweep_test.fake_speed: made-up rollover speeds 57.3 / 87.2 km/h -> 57.5 / 87.5 on the lattice
+    rc = main(
+        ["--ctrl", "none,h2", "--workers", "1,2", "--json", "--run-fn", "sweep_test:fake_speed"]
+    )
+    assert rc == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["workers"] for r in rows] == [1, 2]
+    assert all(r["rollover_speed_kmh"] == {"none": 57.5, "h2": 87.5} for r in rows)
+    assert rows[0]["speedup"] == 1.0 and rows[0]["runs"] == rows[0]["runs_asked"]
+    assert all(0 < r["busy"] <= 1.0 + 1e-9 for r in rows)
+
+
+def test_scale_usage_error(capsys):
+    assert main(["--workers", "x"]) == 2
+    assert capsys.readouterr().err.startswith("bench.scale: error:")
