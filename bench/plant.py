@@ -79,6 +79,10 @@ if len(SIGNALS) != 100 or any(_SIGNAL_NAMES[i] != n for n, i in _LAYOUT.items())
     raise ImportError("bench.trace.SIGNALS changed: update Plant.state_vector to the new layout")
 
 
+_XML_CACHE: dict[tuple, str] = {}
+"""Compiled-model XML by spec inputs (see :meth:`Plant.mjcf_xml`)."""
+
+
 class Plant:
     """The small SUV, compiled for one run.
 
@@ -348,8 +352,20 @@ class Plant:
         return self.data.time
 
     def mjcf_xml(self) -> str:
-        """The compiled model (with this run's overrides) as MJCF text."""
-        return self._spec.to_xml()
+        """The compiled model (with this run's overrides) as MJCF text.
+
+        ``MjSpec.to_xml`` costs ~20 ms, a tenth of a 10 s run, so the text is
+        kept per process for each set of inputs the spec depends on (vehicle
+        parameters, CG height, payload, timestep, mu): the runs of a sweep or
+        of several controllers on one plant pay it once.
+        """
+        key = (self.vehicle, self._cg, self.payload_kg, self._dt, self.mu)
+        xml = _XML_CACHE.get(key)
+        if xml is None:
+            if len(_XML_CACHE) >= 16:
+                _XML_CACHE.pop(next(iter(_XML_CACHE)))
+            xml = _XML_CACHE[key] = self._spec.to_xml()
+        return xml
 
     # ------------------------------------------------------------------ inputs
     def set_handwheel(self, angle_rad: float) -> None:

@@ -142,6 +142,11 @@ def test_overrides_edit_the_spec():
     m2 = mujoco.MjModel.from_xml_string(p.mjcf_xml())
     np.testing.assert_allclose(m2.body_mass, m.body_mass)
     np.testing.assert_allclose(m2.jnt_stiffness, m.jnt_stiffness)
+    # the per-process XML cache hands back this plant's model, not a neighbour's
+    other = Plant(V, cg_height_m=0.70, mu=0.8, payload_kg=100.0, physics_dt=0.0005)
+    m3 = mujoco.MjModel.from_xml_string(other.mjcf_xml())
+    np.testing.assert_allclose(m3.body_ipos[m3.body("chassis").id][2], 0.70)
+    assert p.mjcf_xml() == p._spec.to_xml()
 
 
 @pytest.mark.parametrize(
