@@ -9,8 +9,8 @@ hold, 2 for a usage error. ``--update`` rewrites the baseline on purpose.
 The recomputation is the sweeps' own search (coarse scan of the whole range,
 then bisection: :mod:`bench.sweep`), on the settings stored in the baseline,
 so ``python -m bench.sweep`` with those settings gives the same numbers. A
-full-length run costs ~0.3-0.7 s, so the whole regression is ~170 runs, about
-a minute on 2 cores. ``--fast`` starts each search from its baseline value
+full-length run costs ~0.25 s (10.6 s simulated), so the whole regression is ~200
+runs, ~30 s on 2 cores. ``--fast`` starts each search from its baseline value
 instead (:func:`bench.search.lattice_search` with a hint: probe just outside
 ``old +- tolerance``, gallop outward if the number moved, bisect): about a
 third of the runs, but blind to a new rollover far below the old value.
@@ -46,7 +46,8 @@ DEFAULT_SETTINGS = {
     "controllers": ["none", "h2", "proposed"],
     "speed_lattice": {"lo": 30.0, "hi": 160.0, "step": 10.0, "resolution": 0.5},
     "threshold_points": [[c, v] for v in (80.0, 100.0) for c in ("none", "h2", "proposed")],
-    "cg_lattice": {"lo": 0.4, "hi": 1.0, "step": 0.05, "resolution": 0.005},
+    # up to 1.4 m: the proposed controller rolls over only above ~1.2 m
+    "cg_lattice": {"lo": 0.4, "hi": 1.4, "step": 0.05, "resolution": 0.005},
     "criterion": "rolled_over",
     "tolerance": {"speed_kmh": 1.0, "cg_height_m": 0.010},
 }
