@@ -95,7 +95,11 @@ def logged_runs(
         fn = functools.partial(run_logged, log=str(path), run_fn_spec=run_fn_spec)
         futures[name] = executor.submit(call_run, fn, cfg)
     for name, fut in futures.items():
-        res = fut.result()
+        try:
+            res = fut.result()
+        except Exception as e:  # noqa: BLE001 - a dead worker pool: recorded, the report goes on
+            errors[name] = f"{type(e).__name__}: {e}"
+            continue
         if res.error is not None or res.log is None:
             errors[name] = res.error or "no log written"
         else:
