@@ -38,6 +38,13 @@ RUNS_CSV = "runs.csv"
 _ROOT = Path(__file__).resolve().parent.parent
 _CODE_DIRS = ("bench", "controllers", "models", "scenarios")
 _CODE_SUFFIXES = (".py", ".c", ".xml", ".toml")
+_NOT_RUN_CODE = frozenset(
+    f"bench/{m}.py"
+    for m in ("checkpoint", "drive", "executors", "figures", "regress", "report", "scale",
+              "search", "sweep", "view")
+)  # fmt: skip
+"""Edge modules that read or schedule runs but do not change a run's result: editing a
+figure does not throw away a sweep's runs."""
 _code_version: str | None = None
 
 
@@ -45,14 +52,16 @@ def code_version() -> str:
     """Hash (12 hex digits) of the project's source and model files: what a run's result depends on.
 
     Computed once per process over ``bench/``, ``controllers/``, ``models/``,
-    ``scenarios/`` (``.py``, ``.c``, ``.xml``, ``.toml``).
+    ``scenarios/`` (``.py``, ``.c``, ``.xml``, ``.toml``), less :data:`_NOT_RUN_CODE`.
     """
     global _code_version
     if _code_version is None:
         h = hashlib.sha256()
         for d in _CODE_DIRS:
             for f in sorted((_ROOT / d).rglob("*")):
-                if f.suffix in _CODE_SUFFIXES and f.is_file() and "__pycache__" not in f.parts:
+                rel = f.relative_to(_ROOT).as_posix()
+                if (f.suffix in _CODE_SUFFIXES and f.is_file() and "__pycache__" not in f.parts
+                        and rel not in _NOT_RUN_CODE):  # fmt: skip
                     h.update(str(f.relative_to(_ROOT)).encode() + b"\0" + f.read_bytes() + b"\0")
         _code_version = h.hexdigest()[:12]
     return _code_version
