@@ -16,6 +16,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 from pathlib import Path
 
 import mujoco
@@ -101,11 +102,26 @@ def _build(out: Path) -> None:
 
 
 def load() -> ctypes.CDLL | None:
-    """The compiled library (building it if needed), or None if that is not possible."""
+    """The compiled library (building it if needed), or None if that is not possible.
+
+    Thread-safe: the first caller builds and loads under a lock, and every
+    caller (threads of one Dask worker included) then gets the same answer,
+    so two simulations in one process never run different tyre code paths.
+    """
     global _lib, _tried
     if _tried:
         return _lib
-    _tried = True
+    with _lock:
+        if not _tried:
+            _lib = _load()
+            _tried = True
+    return _lib
+
+
+_lock = threading.Lock()
+
+
+def _load() -> ctypes.CDLL | None:
     if os.environ.get("ROLLOVER_BENCH_NATIVE", "1") == "0":
         return None
     key = hashlib.sha256(SOURCE.read_bytes() + mujoco.__version__.encode()).hexdigest()[:16]
@@ -114,7 +130,11 @@ def load() -> ctypes.CDLL | None:
     try:
         if not path.exists():
             _build(path)
-        lib = ctypes.CDLL(str(path))
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError:  # a damaged cached build: make it again once
+            _build(path)
+            lib = ctypes.CDLL(str(path))
     except (OSError, subprocess.CalledProcessError):
         return None
     ptr = ctypes.c_void_p
@@ -122,5 +142,4 @@ def load() -> ctypes.CDLL | None:
     lib.suv_step.restype = None
     lib.suv_tyre_step.argtypes = [ptr, ptr, ctypes.POINTER(SuvTyre)]
     lib.suv_tyre_step.restype = None
-    _lib = lib
     return lib
