@@ -368,4 +368,6 @@ def _first_line(e: Exception) -> str:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from bench.cli import run_main
+
+    run_main(main)

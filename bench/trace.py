@@ -157,8 +157,12 @@ SIGNALS: list[tuple[str, str, str]] = [
     *_corner_signals("slip_angle", "rad", "tyre slip angle"),
     *_corner_signals("slip_ratio", "1", "tyre longitudinal slip ratio"),
     *_corner_signals("wheel_speed", "rad/s", "wheel spin rate"),
-    *_corner_signals("suspension_travel", "m", "suspension travel from static (positive: compression)"),
-    *_corner_signals("wheel_lift", "m", "wheel lift-off: height of the tyre's lowest point above the road"),
+    *_corner_signals(
+        "suspension_travel", "m", "suspension travel from static (positive: compression)"
+    ),
+    *_corner_signals(
+        "wheel_lift", "m", "wheel lift-off: height of the tyre's lowest point above the road"
+    ),
     # derived
     ("ltr", "1", "load-transfer ratio (F_left - F_right) / (F_left + F_right)"),
     ("speed", "m/s", "ground speed of the CG"),
