@@ -8,7 +8,7 @@ control-rate callback (controller -> distributor -> ABS -> Commands) timed on
 the measurements of a real run. Bare MuJoCo stepping of the same model
 (``mujoco.mj_step``, same number of physics steps) gives the floor.
 
-Meant to be merged into ``bench.perf`` (engineer B's) by the coordinator;
+``python -m bench.perf`` runs this beside the plant and logging benchmarks;
 :func:`closed_loop_benchmark` is the entry point.
 """
 
@@ -153,8 +153,12 @@ def closed_loop_benchmark(
             ),
         }
     base = out["runs"].get("none", {}).get("wall_s")
+    base_median = out["runs"].get("none", {}).get("wall_median_s")
     for r in out["runs"].values():
         r["ratio_to_none"] = r["wall_s"] / base if base else float("nan")
+        r["ratio_to_none_median"] = (
+            r["wall_median_s"] / base_median if base_median else float("nan")
+        )
     return out
 
 
