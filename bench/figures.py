@@ -127,6 +127,19 @@ def _yaw_error(tr: Trace) -> np.ndarray:
     return r_d - tr["yaw_rate"]
 
 
+def _until_rollover(tr: Trace) -> tuple[int, float | None]:
+    """Samples to plot (up to and including the rollover sample) and the rollover time.
+
+    After the onset of rollover the numbers belong to a tumbling body (roll
+    wrapping through 180 deg, impacts of 20 g): the paper's figures, and these,
+    stop the curve there and mark it with a cross.
+    """
+    t_roll = tr.meta.get("rollover_time_s")
+    if t_roll is None:
+        return len(tr), None
+    return min(int(np.searchsorted(tr.t, t_roll)) + 1, len(tr)), float(t_roll)
+
+
 def fig_responses(traces: Mapping[str, Trace], path: Path) -> Path:
     """Fig. 11: a_y (g), roll (deg), yaw-rate error (deg/s), a_x (g), v_x (m/s) against time."""
     plt = _plt()
@@ -140,7 +153,12 @@ def fig_responses(traces: Mapping[str, Trace], path: Path) -> Path:
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 11), sharex=True)
     for ax, (title, f) in zip(axes, panels, strict=True):
         for c, tr in traces.items():
-            ax.plot(tr.t, f(tr), label=label(c), **style(c))
+            n, t_roll = _until_rollover(tr)
+            name = label(c) if t_roll is None else f"{label(c)} (rolls over at {t_roll:.2f} s)"
+            y = f(tr)
+            ax.plot(tr.t[:n], y[:n], label=name, **style(c))
+            if t_roll is not None:
+                ax.plot(tr.t[n - 1], y[n - 1], "x", ms=8, color=style(c).get("color", "k"))
         ax.set_ylabel(title, fontsize=8)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)

@@ -63,10 +63,13 @@ def run_logged(config: RunConfig, *, log: str, run_fn_spec: str = DEFAULT_RUN_FN
 
 
 def _read(path: str):
+    """The logged trace, with the run's summary (rollover and tip-up times...) in its meta."""
     from bench.mcaplog import read_trace
+    from bench.trace import Trace
 
-    trace, _ = read_trace(path)
-    return trace
+    trace, info = read_trace(path)
+    summary = info.get("summary") or {}
+    return Trace(trace.columns, trace.units, {**trace.meta, **summary})
 
 
 def logged_runs(
