@@ -1,10 +1,176 @@
-"""What every command-line entry point of the bench shares at its edge."""
+"""What every command-line entry point of the bench shares at its edge.
+
+- :class:`OneLineParser`: usage errors are one line on stderr and exit 2;
+- :func:`add_run_options` / :func:`run_config_from_args`: the "run settings"
+  (friction, CG height, amplitude, control rate, parameter sets, ...) that
+  ``bench.run`` and ``bench.sweep`` both take, declared once with their units
+  and RunConfig's defaults, and the RunConfig they describe;
+- :func:`run_main`: the shared exit path (closed pipe, Ctrl-C).
+"""
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
+import math
 import os
 import sys
 from collections.abc import Callable
+
+from bench.config import RunConfig
+
+EXIT_USAGE = 2
+"""Exit status of a usage error."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr (exit 2), not a usage dump."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's hook
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def finite_number(name: str) -> Callable[[str], float]:
+    """An argparse ``type`` that accepts a finite float and names ``name`` when it refuses."""
+
+    def conv(s: str) -> float:
+        try:
+            v = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {s!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, got {s!r}")
+        return v
+
+    return conv
+
+
+def amplitude(s: str) -> float | str:
+    """``--amplitude-deg``: a finite number of degrees, or ``"auto"``."""
+    if s.strip().lower() == "auto":
+        return "auto"
+    return finite_number("--amplitude-deg")(s)
+
+
+RUN_OPTIONS = (
+    "speed_kmh",
+    "cg_height_m",
+    "mu",
+    "amplitude_deg",
+    "direction",
+    "control_hz",
+    "params",
+    "weights",
+    "duration_s",
+    "payload_kg",
+    "scenario_file",
+)
+"""The RunConfig fields :func:`add_run_options` declares an option for, in ``--help`` order."""
+
+
+def _run_option(field: str) -> tuple[tuple[str, ...], dict]:
+    """Option strings and ``add_argument`` keywords of the run setting ``field``."""
+    from bench.runner import SIS_SPEED_KMH
+    from models.params import available
+
+    d = RunConfig()
+
+    def number(flag: str, text: str) -> tuple[tuple[str, ...], dict]:
+        kw = {"type": finite_number(flag), "default": getattr(d, field), "help": text}
+        return (flag,), kw
+
+    if field == "speed_kmh":
+        return number("--speed-kmh", f"entry speed, km/h (default {d.speed_kmh:g})")
+    if field == "cg_height_m":
+        return number(
+            "--cg-height-m",
+            "sprung-mass CG height above the road, m (default: the model's calibrated height)",
+        )
+    if field == "mu":
+        return number("--mu", f"road friction coefficient, 1 (default {d.mu:g})")
+    if field == "amplitude_deg":
+        return ("--amplitude-deg",), {
+            "type": amplitude,
+            "default": d.amplitude_deg,
+            "metavar": "DEG|auto",
+            "help": "handwheel amplitude, deg (default: the scenario's; fishhook 221); 'auto': "
+            "6.5 x the handwheel angle at 0.3 g from a slowly-increasing-steer test on this "
+            f"plant (at {SIS_SPEED_KMH:g} km/h) first",
+        }
+    if field == "direction":
+        return ("--direction",), {
+            "choices": ("left", "right"),
+            "default": d.direction,
+            "help": f"sense of the first steer (default {d.direction})",
+        }
+    if field == "control_hz":
+        return number(
+            "--control-hz",
+            f"controller rate, Hz; must divide the physics rate (default {d.control_hz:g})",
+        )
+    if field == "params":
+        return ("--params",), {
+            "default": d.params,
+            "help": f"vehicle parameter set name or .toml path (default {d.params}; sets: "
+            f"{', '.join(available('vehicle'))})",
+        }
+    if field == "weights":
+        return ("--weights",), {
+            "default": d.weights,
+            "help": f"design-weight set name or .toml path (default {d.weights})",
+        }
+    if field == "duration_s":
+        return number("--duration-s", "run length, s (default: the scenario's own)")
+    if field == "payload_kg":
+        return number("--payload-kg", f"extra mass at the CG, kg (default {d.payload_kg:g})")
+    if field == "scenario_file":
+        return ("--file", "--scenario-file"), {
+            "dest": "scenario_file",
+            "default": d.scenario_file,
+            "metavar": "CSV",
+            "help": "handwheel profile for the csv scenario: rows of time s, angle deg",
+        }
+    raise ValueError(f"no run option for {field!r} (choose from: {', '.join(RUN_OPTIONS)})")
+
+
+def add_run_options(
+    parser, *, speed: bool = True, cg_height: bool = True, fields: tuple[str, ...] = RUN_OPTIONS
+) -> None:
+    """Declare the run-setting options on ``parser`` (an ArgumentParser or argument group).
+
+    One option per RunConfig field in ``fields`` (default :data:`RUN_OPTIONS`),
+    with RunConfig's default and the unit in its help, numbers parsed as finite
+    floats: ``--speed-kmh`` (left out with ``speed=False``: a sweep that
+    varies it), ``--cg-height-m`` (left out with ``cg_height=False``), ``--mu``,
+    ``--amplitude-deg DEG|auto``, ``--direction``, ``--control-hz``,
+    ``--params``, ``--weights``, ``--duration-s``, ``--payload-kg`` and
+    ``--file`` / ``--scenario-file`` (one option: the csv scenario's input).
+    The scenario and the controllers are each command's own.
+    """
+    for field in fields:
+        if (field == "speed_kmh" and not speed) or (field == "cg_height_m" and not cg_height):
+            continue
+        flags, kw = _run_option(field)
+        parser.add_argument(*flags, **kw)
+
+
+_FIELDS = tuple(f.name for f in dataclasses.fields(RunConfig))
+
+
+def run_config_from_args(args: argparse.Namespace, **override: object) -> RunConfig:
+    """The RunConfig that parsed arguments describe, with ``override`` applied.
+
+    Every RunConfig field the namespace holds is taken from it (the options of
+    :func:`add_run_options`, and ``scenario`` where the command has one); the
+    others keep RunConfig's defaults. ``--amplitude-deg auto`` gives None (the
+    scenario's amplitude): the caller resolves it (``bench.runner.auto_amplitude_deg``).
+    A setting out of range raises ConfigError.
+    """
+    given = {k: getattr(args, k) for k in _FIELDS if hasattr(args, k)}
+    if given.get("amplitude_deg") == "auto":
+        given["amplitude_deg"] = None
+    given.update(override)
+    return RunConfig(**given)
 
 
 def run_main(main: Callable[[], int]) -> None:

@@ -27,11 +27,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bench.checkpoint import ResultStore, plain
+from bench.cli import OneLineParser
 from bench.config import ConfigError, RunConfig
 from bench.search import Lattice, SearchOutcome
 from bench.sweep import (
     DEFAULT_RUN_FN,
-    OneLineParser,
     drive,
     load_run_fn,
     speed_searches,

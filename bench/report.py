@@ -34,11 +34,11 @@ from pathlib import Path
 
 from bench import figures
 from bench.checkpoint import ResultStore, config_key, plain
+from bench.cli import OneLineParser, add_run_options, run_config_from_args
 from bench.config import ConfigError, RunConfig, RunResult
 from bench.search import Lattice
 from bench.sweep import (
     DEFAULT_RUN_FN,
-    OneLineParser,
     call_run,
     drive,
     load_run_fn,
@@ -360,9 +360,7 @@ def build_parser() -> OneLineParser:
     p.add_argument(
         "--ctrl", default="none,h2,proposed", help="controllers (default none,h2,proposed)"
     )
-    p.add_argument("--params", default="paper", help="vehicle parameter set")
-    p.add_argument("--weights", default="paper", help="design-weight set")
-    p.add_argument("--mu", type=float, default=1.1, help="road friction, 1 (default 1.1)")
+    add_run_options(p, fields=("params", "weights", "mu"))
     p.add_argument("--speed", default="30:160", help="rollover-speed search range lo:hi, km/h")
     p.add_argument("--step", type=float, default=10.0, help="speed coarse-scan step, km/h")
     p.add_argument("--resolution", type=float, default=0.5, help="speed resolution, km/h")
@@ -403,7 +401,7 @@ def make_report(args) -> dict:
         raise ConfigError("--ctrl needs at least one controller")
     if not (math.isfinite(args.dh_m) and 0 < args.dh_m <= 0.1):
         raise ConfigError(f"--dh-m must be in (0, 0.1] m, got {args.dh_m}")
-    base = RunConfig(mu=args.mu, params=args.params, weights=args.weights)
+    base = run_config_from_args(args)
     run_fn = load_run_fn(args.run_fn)
     sweep_base = base.replace(duration_s=args.sweep_duration_s)
     lo, hi, st = parse_range(args.speed, "--speed")

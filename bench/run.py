@@ -19,46 +19,19 @@ import math
 import sys
 from pathlib import Path
 
-from bench.config import ConfigError, RunConfig
+from bench.cli import OneLineParser, add_run_options, run_config_from_args
+from bench.config import ConfigError
 
 EXIT_OK, EXIT_SIM, EXIT_USAGE = 0, 1, 2
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line usage errors (exit 2, no usage dump)."""
-
-    def error(self, message: str):  # noqa: D401 - argparse's hook
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
-
-
-def _number(name: str):
-    def conv(s: str) -> float:
-        try:
-            v = float(s)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {s!r}") from None
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"{name} must be finite, got {s!r}")
-        return v
-
-    return conv
-
-
-def _amplitude(s: str):
-    if s.strip().lower() == "auto":
-        return "auto"
-    return _number("--amplitude-deg")(s)
 
 
 def parser() -> argparse.ArgumentParser:
     import scenarios
     from controllers.runtime import REGISTRY as CONTROLLERS
-    from models.params import available
 
-    d = RunConfig()
     scen = ", ".join(scenarios.names())
     ctrls = "; ".join(f"{n}: {i.description}" for n, i in CONTROLLERS.items())
-    p = _Parser(
+    p = OneLineParser(
         prog="python -m bench.run",
         description=(
             "Run a manoeuvre on the MuJoCo SUV with one or more rollover-prevention "
@@ -76,76 +49,7 @@ def parser() -> argparse.ArgumentParser:
         metavar="NAME[,NAME...]",
         help=f"controller(s), comma-separated (default: proposed). {ctrls}",
     )
-    p.add_argument(
-        "--speed-kmh",
-        type=_number("--speed-kmh"),
-        default=d.speed_kmh,
-        help=f"entry speed, km/h (default {d.speed_kmh:g})",
-    )
-    p.add_argument(
-        "--cg-height-m",
-        type=_number("--cg-height-m"),
-        default=None,
-        help="sprung-mass CG height above the road, m (default: the model's calibrated height)",
-    )
-    p.add_argument(
-        "--mu",
-        type=_number("--mu"),
-        default=d.mu,
-        help=f"road friction coefficient (default {d.mu:g})",
-    )
-    p.add_argument(
-        "--amplitude-deg",
-        type=_amplitude,
-        default=None,
-        metavar="DEG|auto",
-        help=(
-            "handwheel amplitude, deg (default: the scenario's; fishhook 221); 'auto': 6.5 x the "
-            "handwheel angle at 0.3 g from a slowly-increasing-steer test on this plant first"
-        ),
-    )
-    p.add_argument(
-        "--direction",
-        choices=("left", "right"),
-        default=d.direction,
-        help="sense of the first steer (default left)",
-    )
-    p.add_argument(
-        "--control-hz",
-        type=_number("--control-hz"),
-        default=d.control_hz,
-        help=f"controller rate, Hz; must divide the physics rate (default {d.control_hz:g})",
-    )
-    p.add_argument(
-        "--params",
-        default=d.params,
-        help=f"vehicle parameter set name or .toml path (default {d.params}; sets: "
-        f"{', '.join(available('vehicle'))})",
-    )
-    p.add_argument(
-        "--weights",
-        default=d.weights,
-        help=f"design-weight set name or .toml path (default {d.weights})",
-    )
-    p.add_argument(
-        "--duration-s",
-        type=_number("--duration-s"),
-        default=None,
-        help="run length, s (default: the scenario's own)",
-    )
-    p.add_argument(
-        "--payload-kg",
-        type=_number("--payload-kg"),
-        default=d.payload_kg,
-        help="extra mass at the CG, kg (default 0)",
-    )
-    p.add_argument(
-        "--file",
-        dest="scenario_file",
-        default=None,
-        metavar="CSV",
-        help="handwheel profile for the csv scenario: rows of time s, angle deg",
-    )
+    add_run_options(p)
     log = p.add_mutually_exclusive_group()
     log.add_argument(
         "--log",
@@ -310,21 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     try:
         ctrls = _controllers(a.ctrl)
-        base = RunConfig(
-            scenario=a.scenario,
-            controller=ctrls[0],
-            speed_kmh=a.speed_kmh,
-            cg_height_m=a.cg_height_m,
-            mu=a.mu,
-            amplitude_deg=None if a.amplitude_deg == "auto" else a.amplitude_deg,
-            direction=a.direction,
-            params=a.params,
-            weights=a.weights,
-            control_hz=a.control_hz,
-            duration_s=a.duration_s,
-            payload_kg=a.payload_kg,
-            scenario_file=a.scenario_file,
-        )
+        base = run_config_from_args(a, controller=ctrls[0])
         import scenarios
 
         if base.scenario not in scenarios.REGISTRY:

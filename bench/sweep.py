@@ -27,6 +27,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from bench.checkpoint import ResultStore, plain
+from bench.cli import OneLineParser, add_run_options, run_config_from_args
 from bench.config import ConfigError, RunConfig
 from bench.drive import RunFn, Search, call_run, drive, one_line, outcome_of  # noqa: F401 - API
 from bench.search import Lattice, SearchOutcome, lattice_search
@@ -188,22 +189,6 @@ def _check_names(controllers: list[str], scenario: str) -> None:
                 raise ConfigError(f"unknown {what} {n!r}; valid: {', '.join(sorted(reg))}")
 
 
-class OneLineParser(argparse.ArgumentParser):
-    """argparse whose usage errors are one line on stderr (exit 2), not a usage dump."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _amplitude(text: str) -> float | str:
-    if text.strip().lower() == "auto":
-        return "auto"
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number or 'auto', got {text!r}") from None
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = OneLineParser(
         prog="python -m bench.sweep",
@@ -211,41 +196,54 @@ def build_parser() -> argparse.ArgumentParser:
         "(lowest CG height that rolls over, per speed) sweeps, paper Fig. 9 and 10.",
     )
     sub = p.add_subparsers(dest="kind", required=True, metavar="speed|threshold")
-    common = OneLineParser(add_help=False)
-    g = common.add_argument_group("run settings (as bench.run)")
-    g.add_argument("--scenario", default="fishhook", help="manoeuvre name (default fishhook)")
+    sp = sub.add_parser("speed", help="rollover speed per controller")
+    _add_common(sp, cg_height=True)
+    sp.add_argument(
+        "--speed", default="30:160", help="searched entry speeds lo:hi, km/h (default 30:160)"
+    )
+    sp.add_argument("--step", type=float, default=10.0, help="coarse-scan step, km/h (default 10)")
+    sp.add_argument(
+        "--resolution", type=float, default=0.5, help="final bracket, km/h (default 0.5)"
+    )
+
+    th = sub.add_parser("threshold", help="lowest rolling CG height per speed")
+    _add_common(th, cg_height=False)
+    th.add_argument(
+        "--speeds", default="75:100:5", help="entry speeds lo:hi:step, km/h (default 75:100:5)"
+    )
+    th.add_argument(
+        "--cg-range", default="0.5:0.8", help="searched CG heights lo:hi, m (default 0.5:0.8)"
+    )
+    th.add_argument(
+        "--cg-step", type=float, default=0.05, help="coarse-scan step, m (default 0.05)"
+    )
+    th.add_argument(
+        "--cg-resolution", type=float, default=0.005, help="final bracket, m (default 0.005)"
+    )
+    return p
+
+
+def _add_common(p: argparse.ArgumentParser, *, cg_height: bool) -> None:
+    """The options both sweeps take: run settings (as bench.run, less the swept ones), execution."""
+    g = p.add_argument_group("run settings (as bench.run)")
+    g.add_argument(
+        "--scenario",
+        default=RunConfig.scenario,
+        help=f"manoeuvre name (default {RunConfig.scenario})",
+    )
     g.add_argument(
         "--ctrl",
         default="none,h2,proposed",
         help="controllers, comma-separated (default none,h2,proposed)",
     )
-    g.add_argument(
-        "--mu", type=float, default=1.1, help="road friction coefficient, 1 (default 1.1)"
-    )
-    g.add_argument("--params", default="paper", help="vehicle parameter set (default paper)")
-    g.add_argument("--weights", default="paper", help="design-weight set (default paper)")
-    g.add_argument(
-        "--amplitude-deg",
-        type=_amplitude,
-        default=None,
-        help="handwheel amplitude, deg, or 'auto' (6.5 x SIS angle at 0.3 g, at 80 km/h); "
-        "default: the scenario's (fishhook 221)",
-    )
-    g.add_argument("--scenario-file", default=None, help="input file of the csv scenario")
-    g.add_argument(
-        "--direction", choices=("left", "right"), default="left", help="first steer sense"
-    )
-    g.add_argument("--control-hz", type=float, default=100.0, help="control rate, Hz (default 100)")
-    g.add_argument(
-        "--duration-s", type=float, default=None, help="run length, s (default: scenario's)"
-    )
+    add_run_options(g, speed=False, cg_height=cg_height)
     g.add_argument(
         "--criterion",
         choices=CRITERIA,
         default="rolled_over",
         help="metric that counts as rolling over",
     )
-    e = common.add_argument_group("execution")
+    e = p.add_argument_group("execution")
     e.add_argument(
         "--jobs", type=int, default=None, help="worker processes (default: CPUs available)"
     )
@@ -265,51 +263,6 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.add_argument("--run-fn", default=DEFAULT_RUN_FN, help=argparse.SUPPRESS)
 
-    sp = sub.add_parser("speed", parents=[common], help="rollover speed per controller")
-    sp.add_argument(
-        "--speed", default="30:160", help="searched entry speeds lo:hi, km/h (default 30:160)"
-    )
-    sp.add_argument("--step", type=float, default=10.0, help="coarse-scan step, km/h (default 10)")
-    sp.add_argument(
-        "--resolution", type=float, default=0.5, help="final bracket, km/h (default 0.5)"
-    )
-    sp.add_argument(
-        "--cg-height-m", type=float, default=None, help="CG height, m (default: model's)"
-    )
-
-    th = sub.add_parser("threshold", parents=[common], help="lowest rolling CG height per speed")
-    th.add_argument(
-        "--speeds", default="75:100:5", help="entry speeds lo:hi:step, km/h (default 75:100:5)"
-    )
-    th.add_argument(
-        "--cg-range", default="0.5:0.8", help="searched CG heights lo:hi, m (default 0.5:0.8)"
-    )
-    th.add_argument(
-        "--cg-step", type=float, default=0.05, help="coarse-scan step, m (default 0.05)"
-    )
-    th.add_argument(
-        "--cg-resolution", type=float, default=0.005, help="final bracket, m (default 0.005)"
-    )
-    return p
-
-
-def base_config(args: argparse.Namespace, **override: object) -> RunConfig:
-    """The RunConfig every run of the sweep starts from (the swept field is then replaced)."""
-    cfg = RunConfig(
-        scenario=args.scenario,
-        speed_kmh=80.0,
-        cg_height_m=getattr(args, "cg_height_m", None),
-        mu=args.mu,
-        amplitude_deg=args.amplitude_deg,
-        direction=args.direction,
-        params=args.params,
-        weights=args.weights,
-        control_hz=args.control_hz,
-        duration_s=args.duration_s,
-        scenario_file=args.scenario_file,
-    )
-    return cfg.replace(**override) if override else cfg
-
 
 def run_sweep(args: argparse.Namespace) -> dict:
     """Run the sweep the parsed CLI arguments describe; returns the JSON summary."""
@@ -322,11 +275,11 @@ def run_sweep(args: argparse.Namespace) -> dict:
         raise ConfigError(f"--probes must be >= 1, got {args.probes}")
     _check_names(controllers, args.scenario)
     run_fn = load_run_fn(args.run_fn)
+    base = run_config_from_args(args)
     if args.amplitude_deg == "auto":
         from bench.runner import auto_amplitude_deg
 
-        args.amplitude_deg = float(auto_amplitude_deg(base_config(args, amplitude_deg=None)))
-    base = base_config(args)
+        base = base.replace(amplitude_deg=float(auto_amplitude_deg(base)))
     if args.kind == "speed":
         lo, hi, step = parse_range(args.speed, "--speed")
         lattice = Lattice(lo, hi, step or args.step, args.resolution)
