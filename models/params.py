@@ -204,8 +204,12 @@ def _load(cls: type, folder: Path, name_or_path: str | Path, kind: str):
     if unknown:
         raise ParamError(f"{kind} parameter file {path}: unknown field(s) {', '.join(unknown)}")
     try:
-        return cls(**{k: (float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
-                      for k, v in data.items()})
+        return cls(
+            **{
+                k: (float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+                for k, v in data.items()
+            }
+        )
     except ParamError as exc:
         raise ParamError(f"{path}: {exc}") from None
 

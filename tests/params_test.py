@@ -18,13 +18,20 @@ def test_paper_set_is_table1_with_roll_pair_swapped():
 def test_weights_are_brysons_rule():
     q = load_weights("paper").q()
     # Table 2: eta = 0.08 rad/s, 7 m/s^2, 5 deg, 10 deg/s, 5000 N m, 2000 N m
-    expected = [1 / 0.08**2, 1 / 49, 1 / math.radians(5) ** 2, 1 / math.radians(10) ** 2,
-                1 / 5000**2, 1 / 2000**2]
+    expected = [
+        1 / 0.08**2,
+        1 / 49,
+        1 / math.radians(5) ** 2,
+        1 / math.radians(10) ** 2,
+        1 / 5000**2,
+        1 / 2000**2,
+    ]
     assert q == pytest.approx(expected)
 
 
-@pytest.mark.parametrize("value, word", [(float("nan"), "not finite"), (-1.0, "positive"),
-                                         (float("inf"), "not finite")])
+@pytest.mark.parametrize(
+    "value, word", [(float("nan"), "not finite"), (-1.0, "positive"), (float("inf"), "not finite")]
+)
 def test_bad_value_is_refused_naming_the_field(value, word):
     with pytest.raises(ParamError, match=f"'Cf'.*{word}"):
         load_vehicle().replace(Cf=value)
