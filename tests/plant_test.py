@@ -308,3 +308,33 @@ def test_overturned_vehicle_lands_without_blowing_up():
     e = 0.5 * V.ms * (tr["speed"] ** 2 + vz**2) + V.ms * G * tr["z"]
     spin = 4 * 0.5 * 1.0 * (80 / 3.6 / V.wheel_radius) ** 2  # wheels' spin energy at the start
     assert e.max() <= e[0] + spin + 0.5 * (V.m - V.ms) * (80 / 3.6) ** 2
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_a_released_brake_carries_no_torque_and_leaves_no_friction_row(native):
+    # the brake is the spin joint's friction loss K_B P (Eq. 15) with P the 60 ms lag of the
+    # command; after a release the lag's exponential tail never reaches zero, so without a
+    # floor each released wheel kept a friction-loss constraint row for the rest of the run
+    from bench.plant.reference import BRAKE_OFF_PA
+
+    p = Plant(V, speed_kmh=60.0, native=native)
+    if native and not p.native:
+        pytest.skip("no C compiler: the native path is not available")
+    m, d = p.model, p.data
+    full = Commands(np.full(4, 5e6), np.zeros(4))
+    for _ in range(20):  # 0.2 s of 5 MPa on every wheel
+        p.apply(full)
+        p.step(10)
+    assert d.nf == 4  # one friction row per braked wheel
+    released = Commands(np.zeros(4), np.zeros(4))
+    seen_tail = False
+    for _ in range(150):  # 1.5 s released: 5 MPa e^(-t / 60 ms) falls through 1 Pa at ~0.93 s
+        p.apply(released)
+        p.step(10)
+        lagged = d.act[p._brake_actadr]
+        loss = m.dof_frictionloss[p._spin_dof]
+        on = lagged > BRAKE_OFF_PA
+        np.testing.assert_array_equal(loss[on], p._kb * lagged[on])  # K_B P above the floor
+        np.testing.assert_array_equal(loss[~on], 0.0)
+        seen_tail |= bool(on.any())
+    assert seen_tail and d.nf == 0 and np.all(d.act[p._brake_actadr] < BRAKE_OFF_PA)

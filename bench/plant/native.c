@@ -27,6 +27,7 @@ typedef struct {
      the suspension roll, rate of the readout (bench/plant/geometry.py suspension_roll) */
   double arm_geo[20];
   double susp_roll[2];
+  double p_off; /* brake pressure at or below which the pads carry no torque, Pa */
 } SuvTyre;
 
 /* Horizontal (normal to gravity) distance from the whole-vehicle CG to the plane through
@@ -122,7 +123,10 @@ static void tyre_step(mjModel* m, mjData* d, SuvTyre* c) {
     double damp = sq * c->r * slope / den;
     m->dof_damping[dof] = damp;
     d->qfrc_applied[dof] = damp * d->qvel[dof];
-    m->dof_frictionloss[dof] = c->kb * d->act[c->brake_actadr[i]];
+    /* brake torque K_B P as the spin joint's friction loss; none (no constraint row) once the
+       lagged pressure is at or below p_off, the released brake */
+    double p_brake = d->act[c->brake_actadr[i]];
+    m->dof_frictionloss[dof] = p_brake > c->p_off ? c->kb * p_brake : 0.0;
     c->fz[i] = fz_meas;
     c->fx[i] = fx;
     c->fy[i] = fy;

@@ -108,6 +108,7 @@ class SuvTyre(ctypes.Structure):
         ("margin", ctypes.c_double * 2),
         ("arm_geo", ctypes.c_double * 20),
         ("susp_roll", ctypes.c_double * 2),
+        ("p_off", ctypes.c_double),
     ]
 
 

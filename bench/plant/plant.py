@@ -27,7 +27,7 @@ from bench.plant.controls import ControlWriter
 from bench.plant.geometry import StopLaw, arm_geometry
 from bench.plant.payload import laden_inertia, payload_inputs, scaled_tyre
 from bench.plant.readout import Readout
-from bench.plant.reference import numpy_tyre_step
+from bench.plant.reference import BRAKE_OFF_PA, numpy_tyre_step
 from bench.plant.signals import CORNERS, SIGNALS
 from bench.plant.suspension import SuspensionDesign, suspension_design
 from bench.plant.tyre import TyreParams, Tyres, tyre_params
@@ -302,6 +302,7 @@ class Plant(Readout):
             getattr(c, name)[:] = [int(x) for x in arr]
         c.chassis = int(self._chassis)
         c.r, c.kb, c.mu, c.vmin = self._r, self._kb, self.mu, self._vmin
+        c.p_off = BRAKE_OFF_PA
         c.half_width = self._half_width
         c.arm = self._arm
         c.bump[:] = self.bump_stop.as_array()

@@ -17,6 +17,17 @@ from bench.plant.tyre import slips
 SIN_MAX_TILT = math.sin(math.radians(60.0))
 """Tyre forces are off once a wheel plane is tilted more than 60 deg from upright."""
 
+BRAKE_OFF_PA = 1.0
+"""A brake whose lagged pressure is at or below this, Pa, is released: no torque.
+
+The brake is the spin joint's friction loss ``K_B P``; the first-order lag's exponential
+tail never reaches zero after a release, which left a friction-loss constraint row on the
+wheel for the rest of the run (a torque down to 1e-50 N m). A caliper's seal pulls the
+piston and pads back ("rollback") as the pressure falls, long before 1 Pa; 1 Pa (1e-5 bar,
+2.5e-4 N m with the paper's K_B) is a floor far below any torque that matters, not a
+calibrated push-out pressure. Above it the torque is ``K_B P`` exactly (Eq. 15).
+"""
+
 
 def numpy_tyre_step(p) -> None:
     """Tyre forces, stop forces and tip margins of plant ``p`` from its last forward pass.
@@ -74,7 +85,8 @@ def numpy_tyre_step(p) -> None:
     damp = sq * p._r * slope / np.maximum(np.abs(vx), p._vmin)
     m.dof_damping[p._spin_dof] = damp
     d.qfrc_applied[p._spin_dof] = damp * d.qvel[p._spin_dof]
-    m.dof_frictionloss[p._spin_dof] = p._kb * d.act[p._brake_actadr]
+    pb = d.act[p._brake_actadr]
+    m.dof_frictionloss[p._spin_dof] = np.where(pb > BRAKE_OFF_PA, p._kb * pb, 0.0)
     p._lift = np.maximum(xpos[:, 2] - sq, 0.0)
     # progressive bump / rebound stops (force at the wheel, torque F L on the hinge)
     p._stop = stop_force(d.qpos[p._susp_qpos] * p._arm, p.bump_stop, p.rebound_stop)
