@@ -162,6 +162,8 @@ class ABS:
         self.n = n
         self.reset()
 
+    _native = None  # the compiled step running this ABS (controllers.compiled_rsc)
+
     def reset(self) -> None:
         """Forget every wheel's state (start of a run)."""
         n = self.n
@@ -175,6 +177,8 @@ class ABS:
         # then only decays the estimates, p_est * a: counted in _pending, applied when read)
         self._idle = True
         self._pending = 0
+        if self._native is not None:  # the compiled step keeps the state: reset it there
+            self._native.push(self)
 
     def _catch_up(self) -> None:
         """Apply the ``_pending`` idle decays to the estimates, one multiplication at a time.
@@ -190,18 +194,27 @@ class ABS:
                 p = p * a
             p_est[i] = p
 
+    # While the compiled step runs (controllers.compiled_rsc) the state lives in C:
+    # reading it copies it back first.
+
     @property
     def phase(self) -> np.ndarray:
+        if self._native is not None:
+            self._native.pull()
         return np.array(self._phase)
 
     @property
     def pressure_estimate(self) -> np.ndarray:
+        if self._native is not None:
+            self._native.pull()
         if self._pending:
             self._catch_up()
         return np.array(self._p_est)
 
     @property
     def active(self) -> np.ndarray:
+        if self._native is not None:
+            self._native.pull()
         return np.array(self._active)
 
     def __call__(self, demand: np.ndarray, slip_ratio: np.ndarray, vx: float) -> np.ndarray:

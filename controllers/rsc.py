@@ -127,6 +127,27 @@ class RscSettings:
         )
 
 
+class _Synced:
+    """A state attribute of :class:`RollStabilityControl` (read-only; stored as ``_<name>``).
+
+    While the compiled step runs (:mod:`controllers.compiled_rsc`), the state lives in C:
+    reading the attribute first copies it back (``_native.pull()``).
+    """
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name, self.slot = name, "_" + name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        if obj._native is not None:
+            obj._native.pull()
+        return getattr(obj, self.slot)
+
+    def __set__(self, obj, value) -> None:
+        raise AttributeError(f"rsc: {self.name} is the controller's state (read-only)")
+
+
 class RollStabilityControl:
     """ESC yaw control with roll stability control on top (module docstring).
 
@@ -144,12 +165,21 @@ class RollStabilityControl:
     Calling it with a Measurement returns :class:`controllers.interface.WheelCommands`
     (per-wheel brake pressures; no suspension force). Attributes after a call:
     ``index`` (the risk index), ``stage`` (0, 1, 2), ``outer`` (+1: right side
-    outer, -1: left).
+    outer, -1: left), ``activations`` (stage 0 -> 1 transitions since the reset).
+
+    This is the reference implementation. When the bench runs it compiled
+    (:mod:`controllers.compiled_rsc`: the whole control step, with the ABS, as one C
+    call, bit-identical), its state lives in C and is copied back when read.
     """
 
     name = "rsc"
     K = None
     design = None
+    index = _Synced()
+    stage = _Synced()
+    outer = _Synced()
+    activations = _Synced()
+    _native = None  # the compiled step running this controller (controllers.compiled_rsc)
 
     def __init__(self, vehicle, control_dt: float, settings: RscSettings, pressure_max=None):
         from controllers.runtime import ReferenceYaw
@@ -173,22 +203,25 @@ class RollStabilityControl:
             float(settings.index_off),
         )
         self._e_db, self._k_esc = float(settings.yaw_deadband), float(settings.yaw_gain)
-        self.activations = 0
         self.reset()
 
     def reset(self) -> None:
         self.reference.reset()
-        self.stage = 0
-        self.outer = 0
-        self.index = 0.0
+        self._stage = 0
+        self._outer = 0
+        self._index = 0.0
         self._p_rsc = (0.0, 0.0)  # outer front, outer rear
-        self.activations = 0
+        self._activations = 0
         self._active_steps = 0
+        if self._native is not None:
+            self._native.push(self)
 
     def metrics(self) -> dict:
         """``rsc_activations`` (stage 0 -> 1 transitions), ``rsc_active_s`` (time braking)."""
+        if self._native is not None:
+            self._native.pull()
         return {
-            "rsc_activations": float(self.activations),
+            "rsc_activations": float(self._activations),
             "rsc_active_s": self._active_steps * self.control_dt,
         }
 
@@ -208,13 +241,13 @@ class RollStabilityControl:
         # --- roll stability: risk index with the roll rate's lead (LtrModel, inlined)
         phi = meas.roll + self._t_p * meas.roll_rate
         idx = -(self._c_ay * meas.ay + self._c_phi * phi)
-        self.index = idx
+        self._index = idx
         a = abs(idx)
         side = 1 if idx < 0 else -1  # LTR < 0: the right side carries more: right is outer
-        stage, outer = self.stage, self.outer
+        stage, outer = self._stage, self._outer
         if a >= self._on and (stage == 0 or side != outer):
             if stage == 0:
-                self.activations += 1
+                self._activations += 1
             stage, outer = 1, side
         if stage >= 1 and side == outer:
             if a >= self._full:
@@ -223,7 +256,7 @@ class RollStabilityControl:
                 stage = 1
         if stage == 1 and (a < self._off or side != outer):
             stage = 0
-        self.stage, self.outer = stage, outer
+        self._stage, self._outer = stage, outer
         pf, pr = self._p_rsc
         drop, p_max = self._drop, self.p_max
         # max(x, 0.0) and min(x, y) as conditionals (the builtins' tie rules; cheaper calls)

@@ -513,3 +513,196 @@ static int obs_filter_and_out(ObsState* s) {
   for (int i = 0; i < 4; i++) o[30 + i] = rd[5 + i];
   return 0;
 }
+
+/* ---- The rsc controller's whole control step (controllers/compiled_rsc.py) ------------
+   A port of what controllers/runtime.py ClosedLoop.__call__ does for rsc (its
+   brake_demands branch): controllers/rsc.py RollStabilityControl.brake_demands with
+   controllers/runtime.py ReferenceYaw.step and .gain, the yaw moment of the demands, and
+   controllers/abs.py ABS.modulate (its idle steps' lazy decay of the estimates done at
+   once: the same multiplications in the same order). The same operations in the same
+   order as the Python (built with -ffp-contract=off), so the two give bit-identical
+   results (tests/rsc_native_test.py): Python's conditional min / max forms are written
+   as the same comparisons (ties and NaNs), vx**2 is vx * vx (CPython's float power calls
+   the C pow(), correctly rounded for a square), the exp() constants come from Python. */
+typedef struct {
+  /* constants (from the Python objects) */
+  int has_limit, has_abs;
+  double ry_a, ry_c0, ry_c1;               /* ReferenceYaw._a, _c0, _c1 */
+  double kr_num, kr_den0, kr_m, kr_us;     /* ReferenceYaw K_r's vx-free parts */
+  double limit;                            /* mu g of the reference bound */
+  double c_ay, c_phi, t_p, on, full, off;  /* risk index and its thresholds */
+  double e_db, k_esc, kp, drop, p_max;     /* ESC, release rate, full pressure */
+  double kb;                               /* ClosedLoop._kb: Pa -> N m of yaw */
+  double abs_a, step_up, lo, hi, rel, tp, inv_dt, v_min; /* ABS._consts */
+  /* state: RollStabilityControl, ReferenceYaw, ABS */
+  long long activations, active_steps;
+  int stage, outer, idle;
+  int phase[4], active[4], dumped[4];
+  double index, value, v_prev, pf, pr;
+  double p_est[4], last_cmd[4], b_prev[4];
+  /* this step: in = vx, steer, yaw rate, roll, roll rate, a_y, slip ratios (4);
+     out = brake pressure commands (4), M_yaw of the demands, r_d */
+  double in[10];
+  double out[6];
+} RscState;
+
+static void rsc_abs(RscState* s, const double* demand, const double* slip, double vx,
+                    double* out) {
+  if (s->idle && !(demand[0] != 0.0 || demand[1] != 0.0 || demand[2] != 0.0 ||
+                   demand[3] != 0.0)) { /* every demand +-0: off, as the last step */
+    for (int i = 0; i < 4; i++) {
+      s->p_est[i] = s->p_est[i] * s->abs_a; /* the idle decay (ABS._catch_up) */
+      s->last_cmd[i] = demand[i];
+      out[i] = demand[i];
+    }
+    return;
+  }
+  int fast = vx >= s->v_min;
+  int idle = 1;
+  for (int i = 0; i < 4; i++) {
+    double dem = demand[i];
+    double last = s->last_cmd[i];
+    double p = last + (s->p_est[i] - last) * s->abs_a;
+    s->p_est[i] = p;
+    if (dem <= 0.0 || !fast) {
+      s->last_cmd[i] = dem < 0.0 ? 0.0 : dem;
+      s->phase[i] = 0;
+      s->dumped[i] = s->active[i] = 0;
+      s->b_prev[i] = NAN;
+      if (idle && s->last_cmd[i] != 0.0) idle = 0;
+      continue;
+    }
+    idle = 0;
+    double b = -slip[i];
+    double bp = s->b_prev[i];
+    double rate = bp != bp ? 0.0 : (b - bp) * s->inv_dt;
+    s->b_prev[i] = b;
+    double bx = b + s->tp * rate;
+    int ph;
+    if (s->phase[i] == 2)
+      ph = (b >= s->rel && bx >= s->rel) ? 2 : 1;
+    else if (b > s->hi || bx > s->hi)
+      ph = 2;
+    else if (bx < s->lo && b < s->lo)
+      ph = 0;
+    else
+      ph = 1;
+    double cmd;
+    if (ph == 2) {
+      cmd = 0.0;
+      s->dumped[i] = s->active[i] = 1;
+    } else {
+      if (ph == 1)
+        cmd = dem < p ? dem : p;
+      else if (!s->dumped[i])
+        cmd = dem;
+      else {
+        cmd = p + s->step_up;
+        if (dem < cmd) cmd = dem;
+      }
+      s->active[i] = s->dumped[i] || ph != 0;
+    }
+    s->phase[i] = ph;
+    s->last_cmd[i] = cmd;
+  }
+  s->idle = idle;
+  for (int i = 0; i < 4; i++) out[i] = s->last_cmd[i];
+}
+
+/* One control step. Returns 0 when done; 1, having changed nothing, when K_r's
+   denominator is not > 0 (past the critical speed, or a NaN speed): the caller runs the
+   Python step, whose reference_yaw_gain raises or gives the value. */
+int rsc_step(RscState* s) {
+  const double* in = s->in;
+  double vx = in[0], steer = in[1], yaw_rate = in[2];
+  /* ReferenceYaw.gain and .step */
+  double k = 0.0;
+  if (!(vx <= 0.1)) {
+    double den = s->kr_den0 + s->kr_m * (vx * vx) * s->kr_us;
+    if (!(den > 0)) return 1;
+    k = s->kr_num * vx / den;
+  }
+  double v = k * steer;
+  double r = isnan(s->v_prev) ? v : s->ry_a * s->value + s->ry_c0 * s->v_prev + s->ry_c1 * v;
+  if (s->has_limit) {
+    double cap = s->limit / (1.0 > vx ? 1.0 : vx);
+    r = -cap > r ? -cap : r;
+    r = cap < r ? cap : r;
+  }
+  s->value = r;
+  s->v_prev = v;
+  double rd = r;
+  /* roll stability: the risk index with the roll rate's lead */
+  double phi = in[3] + s->t_p * in[4];
+  double idx = -(s->c_ay * in[5] + s->c_phi * phi);
+  s->index = idx;
+  double a = fabs(idx);
+  int side = idx < 0 ? 1 : -1;
+  int stage = s->stage, outer = s->outer;
+  if (a >= s->on && (stage == 0 || side != outer)) {
+    if (stage == 0) s->activations++;
+    stage = 1;
+    outer = side;
+  }
+  if (stage >= 1 && side == outer) {
+    if (a >= s->full)
+      stage = 2;
+    else if (stage == 2 && a < s->on)
+      stage = 1;
+  }
+  if (stage == 1 && (a < s->off || side != outer)) stage = 0;
+  s->stage = stage;
+  s->outer = outer;
+  double pf = s->pf, pr = s->pr, drop = s->drop, p_max = s->p_max;
+  if (stage >= 1) {
+    double x = pr - drop;
+    pf = p_max;
+    pr = stage == 2 ? p_max : (0.0 > x ? 0.0 : x);
+  } else {
+    double x = pf - drop, y = pr - drop;
+    pf = 0.0 > x ? 0.0 : x;
+    pr = 0.0 > y ? 0.0 : y;
+  }
+  s->pf = pf;
+  s->pr = pr;
+  double p[4] = {0.0, 0.0, 0.0, 0.0};
+  int braking = pf > 0.0 || pr > 0.0;
+  if (braking) {
+    s->active_steps++;
+    if (outer > 0) {
+      p[1] = pf;
+      p[3] = pr;
+    } else {
+      p[0] = pf;
+      p[2] = pr;
+    }
+  }
+  /* ESC yaw control: one wheel, outside the dead band */
+  if (rd == rd) {
+    double e = rd - yaw_rate;
+    double ex = fabs(e) - s->e_db;
+    if (ex > 0.0 && vx > 1.0) {
+      double m = s->k_esc * ex * (e > 0 ? 1.0 : -1.0);
+      int left = m > 0;
+      int front = m * yaw_rate < 0.0;
+      int i = front ? (left ? 0 : 1) : (left ? 2 : 3);
+      int wheel_side = left ? -1 : 1;
+      if (!((stage >= 1 || braking) && wheel_side != outer)) {
+        double q = s->kp * fabs(m);
+        q = p_max < q ? p_max : q;
+        if (q > p[i]) p[i] = q;
+      }
+    }
+  }
+  /* ClosedLoop: the yaw moment of the demands, then the ABS */
+  s->out[4] = s->kb * (p[0] + p[2] - p[1] - p[3]);
+  s->out[5] = rd;
+  if (s->has_abs)
+    rsc_abs(s, p, in + 6, vx, s->out);
+  else
+    for (int i = 0; i < 4; i++) s->out[i] = p[i];
+  return 0;
+}
+
+/* sizeof(RscState), against which bench/plant/native.py checks its ctypes mirror */
+int rsc_state_size(void) { return (int)sizeof(RscState); }

@@ -176,6 +176,49 @@ class ObserverKernel(NamedTuple):
     state: type
 
 
+class RscState(ctypes.Structure):
+    """Mirror of ``RscState`` in native.c: the compiled rsc step's constants and state.
+
+    Filled and read by ``controllers.compiled_rsc``; the field meanings are in native.c.
+    """
+
+    _fields_ = [
+        ("has_limit", ctypes.c_int),
+        ("has_abs", ctypes.c_int),
+        *[
+            (n, ctypes.c_double)
+            for n in (
+                "ry_a ry_c0 ry_c1 kr_num kr_den0 kr_m kr_us limit c_ay c_phi t_p on full off "
+                "e_db k_esc kp drop p_max kb abs_a step_up lo hi rel tp inv_dt v_min"
+            ).split()
+        ],
+        ("activations", ctypes.c_longlong),
+        ("active_steps", ctypes.c_longlong),
+        *[(n, ctypes.c_int) for n in ("stage", "outer", "idle")],
+        *[(n, _I4) for n in ("phase", "active", "dumped")],
+        *[(n, ctypes.c_double) for n in ("index", "value", "v_prev", "pf", "pr")],
+        *[(n, _D4) for n in ("p_est", "last_cmd", "b_prev")],
+        ("in", ctypes.c_double * 10),
+        ("out", ctypes.c_double * 6),
+    ]
+
+
+class RscKernel(NamedTuple):
+    """The compiled rsc control step the bench hands to ``controllers.compiled_rsc``.
+
+    Attributes
+    ----------
+    step : ctypes function
+        ``rsc_step(RscState*)``: 0 (done) or 1 (nothing done: the reference yaw gain's
+        denominator is not > 0; the caller runs the Python step, which raises or gives it).
+    state : type
+        :class:`RscState`.
+    """
+
+    step: object
+    state: type
+
+
 PROGRESS: list = []
 """Callables ``f(text)`` told when the library is compiled (the first run, ~1 s)."""
 
@@ -297,9 +340,12 @@ def _load() -> ctypes.CDLL | None:
     d, i = ctypes.c_double, ctypes.c_int
     lib.est_kalman_step.argtypes = [ptr] * 6 + [d] * 10 + [i] * 3
     lib.est_kalman_step.restype = None
-    for f in (lib.obs_step, lib.obs_resume):
+    for f in (lib.obs_step, lib.obs_resume, lib.rsc_step):
         f.argtypes = [ptr]
         f.restype = ctypes.c_int
+    lib.rsc_state_size.argtypes, lib.rsc_state_size.restype = [], ctypes.c_int
+    if lib.rsc_state_size() != ctypes.sizeof(RscState):  # the mirror must match the C
+        raise RuntimeError("bench/plant/native.py: RscState does not match native.c")
     return lib
 
 
@@ -319,3 +365,11 @@ def observer_kernel() -> ObserverKernel | None:
     if lib is None:
         return None
     return ObserverKernel(lib.est_kalman_step, lib.obs_step, lib.obs_resume, ObsState)
+
+
+def rsc_kernel() -> RscKernel | None:
+    """The compiled rsc control step (reference yaw, roll stability, ESC, ABS; ``rsc_step`` in
+    native.c), or None without the compiled library: what
+    ``controllers.compiled_rsc.compiled_loop`` takes as ``kernel``."""
+    lib = load()
+    return None if lib is None else RscKernel(lib.rsc_step, RscState)

@@ -150,6 +150,7 @@ def build(config: RunConfig) -> RunParts:
     Every name is checked before the plant is compiled (the costly part).
     """
     from controllers.abs import ABS
+    from controllers.compiled_rsc import compiled_loop
     from controllers.distributor import Distributor
     from controllers.runtime import ClosedLoop, lookup, make
     from models.params import load_vehicle, load_weights
@@ -191,16 +192,18 @@ def build(config: RunConfig) -> RunParts:
                 sensors, vehicle, dt, config.seed, uses_state=uses_state, kernel=_kernel(plant)
             )
         callback = ClosedLoop(controller, distributor, abs_, observer)
+        callback = compiled_loop(callback, _kernel(plant, "rsc"))  # rsc's step in C (or as is)
     return RunParts(vehicle, weights, plant, scenario, controller, callback, dt)
 
 
-def _kernel(plant):
-    """The observer's compiled step (and the Kalman step) when the plant runs compiled, else None."""
+def _kernel(plant, which: str = "observer"):
+    """A compiled step when the plant runs compiled, else None: ``bench.plant.native``'s
+    ``observer_kernel()`` (the observer's step and the Kalman step) or ``rsc_kernel()``."""
     if not plant.native:
         return None
-    from bench.plant.native import observer_kernel
+    from bench.plant import native
 
-    return observer_kernel()
+    return getattr(native, f"{which}_kernel")()
 
 
 def estimation_rms(trace, end_time_s: float | None = None) -> dict | None:
@@ -292,13 +295,8 @@ def control_metrics(
 
 
 def _meta(config: RunConfig, parts: RunParts, meta_extra: dict | None) -> dict:
-    vehicle, weights, plant, scenario, controller = (
-        parts.vehicle,
-        parts.weights,
-        parts.plant,
-        parts.scenario,
-        parts.controller,
-    )
+    vehicle, weights, plant = parts.vehicle, parts.weights, parts.plant
+    scenario, controller = parts.scenario, parts.controller
     meta = {
         "scenario": config.scenario,
         "controller": config.controller,
