@@ -68,7 +68,6 @@ class CompiledRscLoop(ClosedLoop):
 
     def __init__(self, controller, distributor, abs_, observer, kernel) -> None:
         super().__init__(controller, distributor, abs_, observer)
-        self._step = kernel.step
         st = self.state = kernel.state()
         c, ref = controller, controller.reference
         st.has_limit = ref.limit is not None
@@ -82,14 +81,23 @@ class CompiledRscLoop(ClosedLoop):
         st.has_abs = abs_ is not None
         if abs_ is not None:
             (st.abs_a, st.step_up, st.lo, st.hi, st.rel, st.tp, st.inv_dt, st.v_min) = abs_._consts
-        self._ptr = ctypes.c_void_p(ctypes.addressof(st))
-        self._buf = memoryview(st).cast("B")
-        self._in = type(st).__dict__["in"].offset  # ("in" is a keyword: no attribute syntax)
-        out = type(st).out.offset
-        self._pack = struct.Struct("10d").pack_into
-        self._out4 = out + 4 * 8
-        self._unpack = struct.Struct("2d").unpack_from  # M_yaw, r_d
-        self._pressure = np.frombuffer(st.out, dtype=np.float64)[:4]  # live: copied a step
+        # the step's inputs and outputs: a view of "in" and "out" (adjacent in the C struct)
+        io = type(st).__dict__["in"].offset  # ("in" is a keyword: no attribute syntax)
+        if type(st).out.offset != io + 80:
+            raise ValueError("RscState: the outputs must follow the ten inputs")
+        buf = memoryview(st).cast("B")[io : io + 16 * 8]
+        pressure = np.frombuffer(st.out, dtype=np.float64)[:4]  # live: copied every step
+        # what a step uses, in one tuple (one attribute lookup)
+        self._hot = (
+            struct.Struct("10d").pack_into,
+            buf,
+            kernel.step,
+            ctypes.byref(st),  # (the kernel's step has no argtypes: this is its pointer)
+            struct.Struct("2d").unpack_from,  # M_yaw, r_d
+            pressure,
+            self._no_force,
+            controller.reference,
+        )
         self.push(controller)
         if abs_ is not None:
             self.push(abs_)
@@ -143,17 +151,18 @@ class CompiledRscLoop(ClosedLoop):
         obs = self.observer
         if obs is not None:
             meas = obs(meas)
+        pack, buf, step, ptr, unpack, pressure, force, ref = self._hot
         sr = meas.slip_ratio
         s0, s1, s2, s3 = sr.tolist() if type(sr) is np.ndarray else np.asarray(sr, float).tolist()
-        self._pack(
-            self._buf, self._in, meas.vx, meas.steer, meas.yaw_rate, meas.roll, meas.roll_rate,
-            meas.ay, s0, s1, s2, s3,
+        pack(
+            buf, 0, meas.vx, meas.steer, meas.yaw_rate, meas.roll, meas.roll_rate, meas.ay,
+            s0, s1, s2, s3,
         )  # fmt: skip
-        if self._step(self._ptr):
+        if step(ptr):
             return self._python_step(meas)
-        m_yaw, rd = self._unpack(self._buf, self._out4)
-        self.controller.reference.value = rd
-        pressure, force = self._pressure.copy(), self._no_force
+        m_yaw, rd = unpack(buf, 112)  # (out[4], out[5]: after the 10 inputs, the 4 pressures)
+        ref.value = rd
+        pressure = pressure.copy()
         if obs is not None:
             obs.commanded(pressure, force)
         c = _new(Commands)  # controllers.interface.commands, inlined

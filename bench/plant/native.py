@@ -209,7 +209,8 @@ class RscKernel(NamedTuple):
     Attributes
     ----------
     step : ctypes function
-        ``rsc_step(RscState*)``: 0 (done) or 1 (nothing done: the reference yaw gain's
+        ``rsc_step(RscState*)``, without argtypes: called with ``ctypes.byref(state)``;
+        returns 0 (done) or 1 (nothing done: the reference yaw gain's
         denominator is not > 0; the caller runs the Python step, which raises or gives it).
     state : type
         :class:`RscState`.
@@ -372,4 +373,8 @@ def rsc_kernel() -> RscKernel | None:
     native.c), or None without the compiled library: what
     ``controllers.compiled_rsc.compiled_loop`` takes as ``kernel``."""
     lib = load()
-    return None if lib is None else RscKernel(lib.rsc_step, RscState)
+    if lib is None:
+        return None
+    step = lib["rsc_step"]  # a function object of its own: no argtypes (a call ~40 ns cheaper)
+    step.restype = ctypes.c_int
+    return RscKernel(step, RscState)
