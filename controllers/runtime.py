@@ -256,8 +256,8 @@ class ClosedLoop:
     ABS) or :class:`controllers.interface.WheelCommands` (ABS only; the
     trace's ``M_yaw``, ``M_roll`` are then the moments of those demands in
     the design geometry, Eq. 14-16 read backwards). A controller of brake pressures
-    only may also have ``brake_demands(meas) -> (list of 4 floats Pa, r_d)``
-    (``rsc``): the same commands without the arrays, the path taken when present.
+    only may also have ``brake_demands(meas) -> (list of 4 floats Pa, r_d)``, the same commands
+    without the arrays, the path taken (``rsc``; run compiled: :mod:`controllers.compiled_rsc`).
     """
 
     def __init__(self, controller, distributor, abs_=None, observer=None) -> None:
