@@ -98,7 +98,7 @@ def _print(out: dict) -> None:
         )
         print(
             f"  {'controller':12s} {'median ms':>9s} {'x real time':>11s} "
-            f"{'/ none':>7s} {'CPU / none':>10s} {'call us':>8s} {'replay ms':>9s} "
+            f"{'/ none':>7s} {'paired':>7s} {'CPU / none':>10s} {'call us':>8s} {'replay ms':>9s} "
             f"{'ctrl share':>10s}"
         )
         for name, r in c["runs"].items():
@@ -106,15 +106,17 @@ def _print(out: dict) -> None:
             print(
                 f"  {name:12s} {r['wall_median_s'] * 1e3:9.1f} "
                 f"{c['duration_s'] / r['wall_median_s']:11.1f} "
-                f"{r['ratio_to_none_median']:7.3f} {r['cpu_ratio_to_none_median']:10.3f} "
+                f"{r['ratio_to_none_median']:7.3f} {r['paired_ratio_to_none_median']:7.3f} "
+                f"{r['cpu_ratio_to_none_median']:10.3f} "
                 f"{r['callback_us']:8.1f} "
                 f"{'-' if rep is None else format(rep * 1e3, '9.1f'):>9s} "
                 f"{100 * r.get('controller_cost', 0.0):+9.1f}%"
             )
         print(
-            "  / none: wall-time medians; CPU / none: CPU-time (process_time) medians of the"
-            " same runs;\n  replay: the run's own commands replayed without the controller (its"
-            " physics); ctrl share: (run - replay) / none"
+            "  / none: wall-time medians; paired: median of each repeat's run / none's run;\n"
+            "  CPU / none: CPU-time (process_time) medians of the same runs; replay: the run's own\n"
+            "  commands replayed without the controller (its physics); ctrl share: (run - replay)"
+            " / none"
         )
         for name, r in c["runs"].items():
             sv = r.get("solve")

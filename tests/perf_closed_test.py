@@ -57,6 +57,9 @@ def test_benchmark_reports_best_median_and_ratios(monkeypatch):
     )
     np.testing.assert_allclose([none["ratio_to_none"], prop["ratio_to_none"]], [1.0, 2.25])
     np.testing.assert_allclose(prop["ratio_to_none_median"], 2.0, rtol=1e-12)
+    # repeat by repeat: 2.0 / 1.0, 1.8 / 0.8, 2.4 / 1.2 = 2.0, 2.25, 2.0: median 2.0; none 1.0
+    np.testing.assert_allclose(prop["paired_ratio_to_none_median"], 2.0, rtol=1e-12)
+    np.testing.assert_allclose(none["paired_ratio_to_none_median"], 1.0, rtol=1e-12)
     # CPU medians by hand: none 0.9 (of 0.9, 0.7, 1.0), proposed 1.5 (of 1.5, 1.6, 1.4)
     np.testing.assert_allclose([none["cpu_median_s"], prop["cpu_median_s"]], [0.9, 1.5])
     np.testing.assert_allclose(prop["cpu_ratio_to_none_median"], 1.5 / 0.9, rtol=1e-12)

@@ -175,6 +175,9 @@ def closed_loop_benchmark(
         with per controller ``wall_s`` (best), ``wall_median_s``, ``wall_runs_s``,
         ``real_time_factor`` (of the best), ``ratio_to_none`` (best / best of none),
         ``ratio_to_bare_step``, ``callback_us`` (one control call) and ``rolled_over``;
+        ``paired_ratio_to_none_median``: the median over the repeats of the run's wall time
+        over none's in the same repeat (run seconds apart, so a load change lasting a pair
+        cancels);
         ``cpu_median_s`` and ``cpu_ratio_to_none_median``: the same runs' CPU time
         (``time.process_time``, less disturbed by a shared machine's load than the wall);
         ``replay_median_s``: the same run with the controller's recorded commands
@@ -235,12 +238,18 @@ def closed_loop_benchmark(
     base = out["runs"].get("none", {}).get("wall_s")
     base_median = out["runs"].get("none", {}).get("wall_median_s")
     base_cpu = out["runs"].get("none", {}).get("cpu_median_s")
+    none_runs = out["runs"].get("none", {}).get("wall_runs_s")
     for r in out["runs"].values():
         r["ratio_to_none"] = r["wall_s"] / base if base else float("nan")
         r["ratio_to_none_median"] = (
             r["wall_median_s"] / base_median if base_median else float("nan")
         )
         r["cpu_ratio_to_none_median"] = r["cpu_median_s"] / base_cpu if base_cpu else float("nan")
+        # each repeat's run against none's run of the same repeat (seconds apart): a load
+        # change that lasts a pair hits both of its runs
+        pairs = zip(r["wall_runs_s"], none_runs, strict=True) if none_runs else ()
+        ratios = [w / b for w, b in pairs if b > 0]
+        r["paired_ratio_to_none_median"] = statistics.median(ratios) if ratios else float("nan")
         rep = r.get("replay_median_s")
         r["controller_cost"] = (
             (r["wall_median_s"] - rep) / base_median if rep is not None and base_median else 0.0
