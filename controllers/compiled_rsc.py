@@ -31,7 +31,7 @@ import struct
 
 import numpy as np
 
-from controllers.interface import Commands
+from controllers.interface import Commands, commands
 from controllers.runtime import ClosedLoop
 
 __all__ = ["NATIVE_OFF", "CompiledRscLoop", "compiled_loop"]
@@ -39,9 +39,6 @@ __all__ = ["NATIVE_OFF", "CompiledRscLoop", "compiled_loop"]
 NATIVE_OFF = False
 """True: :func:`compiled_loop` keeps the Python callback even when the kernel is given (the
 reference the compiled path is tested against)."""
-
-_new = object.__new__
-_set = object.__setattr__
 
 
 def compiled_loop(loop: ClosedLoop, kernel) -> ClosedLoop:
@@ -165,19 +162,7 @@ class CompiledRscLoop(ClosedLoop):
         pressure = pressure.copy()
         if obs is not None:
             obs.commanded(pressure, force)
-        c = _new(Commands)  # controllers.interface.commands, inlined
-        _set(
-            c,
-            "__dict__",
-            {
-                "brake_pressure": pressure,
-                "suspension_force": force,
-                "yaw_moment": m_yaw,
-                "roll_moment": 0.0,
-                "yaw_rate_ref": rd,
-            },
-        )
-        return c
+        return commands(pressure, force, m_yaw, 0.0, rd)
 
     def _python_step(self, meas) -> Commands:
         """The step the C refused (K_r's denominator not > 0): the Python callback's rsc
@@ -194,4 +179,4 @@ class CompiledRscLoop(ClosedLoop):
         pressure, force = np.array(p), self._no_force
         if self.observer is not None:
             self.observer.commanded(pressure, force)
-        return Commands(pressure, force, m_yaw, 0.0, rd)
+        return commands(pressure, force, m_yaw, 0.0, rd)
