@@ -409,6 +409,8 @@ def fig_comparison(metrics: Mapping[str, Mapping], path: Path, title: str) -> Pa
                       fontsize=7)  # fmt: skip
         ax.set_title(what, fontsize=9)
         ax.grid(alpha=0.3, axis="y")
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi + 0.08 * (hi - lo))  # room for the tallest bar's value
     fig.suptitle(f"{title} (hatched: rolled over; values up to the rollover)", fontsize=10)
     return _save(fig, path)
 
