@@ -71,8 +71,8 @@ def _save(fig, path: Path) -> Path:
 def fig_speeds(summary: Mapping[str, dict], path: Path) -> Path:
     """Fig. 10: rollover speed per controller (bar, bracket as error bar) beside the paper's."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4))
     ctrls = list(summary)
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(ctrls) + 1.0), 4))
     x = np.arange(len(ctrls))
     for i, c in enumerate(ctrls):
         d = summary[c]
@@ -86,9 +86,10 @@ def fig_speeds(summary: Mapping[str, dict], path: Path) -> Path:
             ax.bar(i + 0.2, v, 0.4, color=col, label="this bench" if i == 0 else None)
             ax.annotate(f"{v:g}", (i + 0.2, v), ha="center", va="bottom")
             if d.get("status") != "found":
-                ax.annotate(
-                    d.get("status", ""), (i + 0.2, v / 2), ha="center", rotation=90, color="w"
-                )
+                ax.annotate(  # e.g. non-monotonic, written up the bar from its foot
+                    d.get("status", "").replace("_", "-"), (i + 0.2, 0.03 * v), ha="center",
+                    va="bottom", rotation=90, color="w", fontsize=7,
+                )  # fmt: skip
         if c in PAPER_SPEEDS_KMH:
             pv = PAPER_SPEEDS_KMH[c]
             ax.bar(i - 0.2, pv, 0.4, color="none", edgecolor=col, label="paper" if i == 0 else None)
@@ -96,7 +97,9 @@ def fig_speeds(summary: Mapping[str, dict], path: Path) -> Path:
     ax.set_xticks(x, [label(c) for c in ctrls])
     ax.set_ylabel("rollover speed (km/h)")
     ax.set_title("Fig. 10  Rollover speeds (left: paper, right: this bench)")
-    ax.legend(loc="upper left")
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi * 1.22)  # the legend and the bars' values above the tallest bar
+    ax.legend(loc="upper left", ncol=2, fontsize=8)
     return _save(fig, path)
 
 
@@ -108,6 +111,9 @@ def fig_thresholds(summary: Mapping[str, dict], path: Path, cg_range: tuple[floa
     """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4))
+    # controllers that never rolled somewhere: their triangles side by side, not on top
+    nevers = [c for c, d in summary.items()
+              if any(p["threshold_cg_height_m"] is None for p in d["points"])]  # fmt: skip
     for c, d in summary.items():
         pts = d["points"]
         v = np.array([p["speed_kmh"] for p in pts], float)
@@ -117,7 +123,8 @@ def fig_thresholds(summary: Mapping[str, dict], path: Path, cg_range: tuple[floa
         ax.plot(v, h * 1000, marker="o", label=label(c), **st)
         never = np.isnan(h)
         if never.any():
-            ax.plot(v[never], np.full(never.sum(), cg_range[1] * 1000), "^", mfc="none",
+            dx = 0.6 * (nevers.index(c) - (len(nevers) - 1) / 2)  # km/h
+            ax.plot(v[never] + dx, np.full(never.sum(), cg_range[1] * 1000), "^", mfc="none",
                     color=st.get("color"))  # fmt: skip
     ax.set_ylim(cg_range[0] * 1000 - 20, cg_range[1] * 1000 + 20)
     ax.set_xlabel("vehicle speed (km/h)")
