@@ -166,17 +166,11 @@ class CompiledRscLoop(ClosedLoop):
 
     def _python_step(self, meas) -> Commands:
         """The step the C refused (K_r's denominator not > 0): the Python callback's rsc
-        branch on the state copied back, which then goes back to C."""
+        path (:meth:`ClosedLoop.brake_step`) on the state copied back, which then goes back
+        to C."""
         self.pull()
-        p, rd = self._brake_demands(meas)  # reference_yaw_gain raises past the critical speed
-        m_yaw = self._kb * (p[0] + p[2] - p[1] - p[3])
-        if self.abs is not None:
-            sr = np.asarray(meas.slip_ratio, float).tolist()
-            p = self.abs.modulate(p, sr, meas.vx)
+        out = self.brake_step(meas)  # reference_yaw_gain raises past the critical speed
         self.push(self.controller)
         if self.abs is not None:
             self.push(self.abs)
-        pressure, force = np.array(p), self._no_force
-        if self.observer is not None:
-            self.observer.commanded(pressure, force)
-        return commands(pressure, force, m_yaw, 0.0, rd)
+        return out

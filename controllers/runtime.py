@@ -69,18 +69,8 @@ from controllers.interface import Commands, commands
 from models.params import G
 from models.validate import finite_in_range
 
-__all__ = [
-    "REGISTRY",
-    "lookup",
-    "ClosedLoop",
-    "ControllerError",
-    "ControllerInfo",
-    "NoControl",
-    "ReferenceYaw",
-    "StateFeedback",
-    "make",
-    "names",
-]
+__all__ = ["REGISTRY", "lookup", "ClosedLoop", "ControllerError", "ControllerInfo", "NoControl",
+           "ReferenceYaw", "StateFeedback", "make", "names"]  # fmt: skip
 
 
 class ControllerError(ValueError):
@@ -298,20 +288,9 @@ class ClosedLoop:
         obs = self.observer
         if obs is not None:
             meas = obs(meas)
+        if self._brake_demands is not None:  # brake pressures as a list of 4 floats (rsc)
+            return self.brake_step(meas)
         abs_ = self.abs
-        fast = self._brake_demands
-        if fast is not None:  # brake pressures as a list of 4 floats, no suspension force
-            p, rd = fast(meas)
-            m_yaw = self._kb * (p[0] + p[2] - p[1] - p[3])
-            if abs_ is not None:
-                sr = meas.slip_ratio
-                sr = sr.tolist() if type(sr) is np.ndarray else np.asarray(sr, float).tolist()
-                p = abs_.modulate(p, sr, meas.vx)
-            pressure, force = np.array(p), self._no_force
-            if obs is not None:
-                obs.commanded(pressure, force)
-            # m_roll: the moment of zero suspension forces, 0.5 t (0 + 0 - 0 - 0)
-            return commands(pressure, force, m_yaw, 0.0, rd)
         out = self.controller(meas)
         if type(out) is tuple:  # (M_yaw, M_roll, r_d): through the distributor
             m_yaw, m_roll, rd = out
@@ -331,6 +310,21 @@ class ClosedLoop:
         if obs is not None:
             obs.commanded(pressure, force)
         return commands(pressure, force, float(m_yaw), float(m_roll), rd)
+
+    def brake_step(self, meas) -> Commands:
+        """The step of a controller with ``brake_demands`` on the measurement it sees (after
+        the observer): the demands' yaw moment, the ABS, the Commands; no suspension force."""
+        p, rd = self._brake_demands(meas)
+        m_yaw = self._kb * (p[0] + p[2] - p[1] - p[3])
+        if self.abs is not None:
+            sr = meas.slip_ratio
+            sr = sr.tolist() if type(sr) is np.ndarray else np.asarray(sr, float).tolist()
+            p = self.abs.modulate(p, sr, meas.vx)
+        pressure, force = np.array(p), self._no_force
+        if self.observer is not None:
+            self.observer.commanded(pressure, force)
+        # m_roll: the moment of zero suspension forces, 0.5 t (0 + 0 - 0 - 0)
+        return commands(pressure, force, m_yaw, 0.0, rd)
 
 
 @dataclass(frozen=True)

@@ -342,7 +342,7 @@ def _load() -> ctypes.CDLL | None:
     d, i = ctypes.c_double, ctypes.c_int
     lib.est_kalman_step.argtypes = [ptr] * 6 + [d] * 10 + [i] * 3
     lib.est_kalman_step.restype = None
-    for f in (lib.obs_step, lib.obs_resume, lib.rsc_step):
+    for f in (lib.obs_step, lib.obs_resume):  # (rsc_step: rsc_kernel, without argtypes)
         f.argtypes = [ptr]
         f.restype = ctypes.c_int
     lib.rsc_state_size.argtypes, lib.rsc_state_size.restype = [], ctypes.c_int

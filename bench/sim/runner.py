@@ -201,9 +201,9 @@ def _kernel(plant, which: str = "observer"):
     ``observer_kernel()`` (the observer's step and the Kalman step) or ``rsc_kernel()``."""
     if not plant.native:
         return None
-    from bench.plant import native
+    from bench.plant.native import observer_kernel, rsc_kernel
 
-    return getattr(native, f"{which}_kernel")()
+    return {"observer": observer_kernel, "rsc": rsc_kernel}[which]()
 
 
 def estimation_rms(trace, end_time_s: float | None = None) -> dict | None:

@@ -50,5 +50,17 @@ def main(argv: list[str]) -> None:
     ctypes.CFUNCTYPE(None)(run)()
 
 
+USAGE = "usage: simulate_instructions.py none | CTRL | record CTRL FILE | replay CTRL FILE"
+
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    args = sys.argv[1:]
+    if not args or (args[0] in ("record", "replay") and len(args) != 3):
+        print(USAGE, file=sys.stderr)
+        sys.exit(2)
+    from models.validate import ConfigError
+
+    try:
+        main(args)
+    except (ConfigError, OSError) as e:  # an unknown controller, a file that cannot be used
+        print(f"simulate_instructions: {e}", file=sys.stderr)
+        sys.exit(2)

@@ -9,7 +9,7 @@ PY=$(python -c 'import sys; print(sys.executable)')
 T=$(mktemp -d); trap 'rm -rf "$T"' EXIT
 export PYTHONPATH=${PYTHONPATH:-$PWD}
 command -v valgrind >/dev/null || { echo "simulate_instructions: valgrind not found (apt install valgrind)" >&2; exit 2; }
-"$PY" "$HERE/simulate_instructions.py" record "$CTRL" "$T/rec.pkl"
+"$PY" "$HERE/simulate_instructions.py" record "$CTRL" "$T/rec.pkl" || exit 2
 count() {  # label, args...
   local label=$1; shift
   valgrind --tool=callgrind --collect-atstart=no --toggle-collect=closure_fcn \
